@@ -1,0 +1,1 @@
+//! # eatc-arm (under construction)

@@ -1,0 +1,48 @@
+//! # eatc-core
+//!
+//! The hub of the EAT-C workspace: the traits the pieces compose through —
+//! goal-conditioned environments ([`Env`], [`GoalEnv`]), environment
+//! perturbation ([`Perturbable`], [`EnvParams`], [`Restore`]), rendering
+//! ([`Render`]) — and a conformance suite every environment runs
+//! ([`conformance::check_env`]). `eatc-core` depends on no simulator, no learner
+//! and no numerics crate.
+//!
+//! ```
+//! use eatc_core::{Space, SuiteSpec, Split};
+//!
+//! let actions = Space::uniform_box(2, -1.0, 1.0);
+//! let mut a = [3.0, -0.25];
+//! actions.clip(&mut a);
+//! assert_eq!(a, [1.0, -0.25]);
+//!
+//! let suite = SuiteSpec {
+//!     train_envs: 50, tasks_per_train_env: 80,
+//!     test_envs: 30, tasks_per_test_env: 1,
+//!     heldout_tasks_per_train_env: 1,
+//! };
+//! assert_eq!(suite.len(Split::Train), 4000);
+//! let t = suite.task(Split::Train, 81);
+//! assert_eq!((t.env, t.task), (1, 1));
+//! ```
+
+pub mod conformance;
+mod env;
+mod render;
+mod space;
+
+pub use env::{
+    euclidean, Env, EnvParams, EnvSpec, GoalEnv, Perturbable, Perturbation, Restore, Split,
+    StepOutcome, SuiteSpec, TaskRef,
+};
+pub use render::{Color, Overlay, Render, Scene, Shape};
+pub use space::Space;
+
+/// The one RNG type of the workspace: seeded, portable, serialisable
+/// (ChaCha8). Every component takes `&mut Rng` explicitly; there is no global RNG.
+pub type Rng = rand_chacha::ChaCha8Rng;
+
+/// Make an [`Rng`] from a seed.
+pub fn rng_from_seed(seed: u64) -> Rng {
+    use rand::SeedableRng;
+    Rng::seed_from_u64(seed)
+}

@@ -1,0 +1,1 @@
+//! # eatc-envgen (under construction)

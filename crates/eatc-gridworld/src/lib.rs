@@ -1,0 +1,1 @@
+//! # eatc-gridworld (under construction)

@@ -1,0 +1,1 @@
+//! # eatc-planner (under construction)

@@ -1,0 +1,1 @@
+//! # eatc-pusher (under construction)

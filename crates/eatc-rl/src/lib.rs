@@ -1,0 +1,1 @@
+//! # eatc-rl (under construction)

@@ -1,0 +1,1 @@
+//! # eatc-tensor (under construction)

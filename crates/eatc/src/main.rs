@@ -1,0 +1,2 @@
+//! The `eatc` binary.
+fn main() {}
