@@ -3,11 +3,12 @@
 //! truncation, goal/phase consistency, save/restore round-trip and perturbation
 //! round-trip.
 //!
-//! ```ignore
-//! let mut env = MyEnv::new(MyConfig::default());
-//! eatc_core::conformance::check_env(&mut env, &Default::default()).unwrap();
-//! eatc_core::conformance::check_restore(&mut env, &Default::default()).unwrap();
-//! eatc_core::conformance::check_perturbable(&mut env, &Default::default()).unwrap();
+//! ```
+//! use eatc_core::conformance::{check_env, check_perturbable, check_restore};
+//! let mut env = eatc_core::testing::PointEnv::new(3);
+//! check_env(&mut env, &Default::default()).unwrap();
+//! check_restore(&mut env, &Default::default()).unwrap();
+//! check_perturbable(&mut env, &Default::default()).unwrap();
 //! ```
 
 use crate::{rng_from_seed, GoalEnv, Perturbable, Perturbation, Restore, Space, Split};

@@ -175,6 +175,11 @@ pub trait GoalEnv: Env {
     fn subgoal_reward(&self, layer: usize) -> f32 {
         150.0 / (1u64 << layer.min(62)) as f32
     }
+    /// Whether the last step ended in a collision (the arm's collision-rate
+    /// metric, paper Table 1). Default: never.
+    fn collided(&self) -> bool {
+        false
+    }
     /// Project a proposed sub-goal into the feasible part of the goal space
     /// (clip to bounds, push out of obstacles). Default: clip to bounds.
     fn project_subgoal(&self, g: &mut [f32]) {

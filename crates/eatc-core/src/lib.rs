@@ -27,15 +27,24 @@
 
 pub mod conformance;
 mod env;
+mod policy;
 mod render;
 mod space;
+pub mod testing;
+pub mod trainer;
+mod tree;
 
 pub use env::{
     euclidean, Env, EnvParams, EnvSpec, GoalEnv, Perturbable, Perturbation, Restore, Split,
     StepOutcome, SuiteSpec, TaskRef,
 };
+pub use policy::{
+    ActMode, Agent, EnvGenerator, MidpointSample, Persist, PersistError, Planner, SegmentRecord,
+    Stats, TrainError, Transition,
+};
 pub use render::{Color, Overlay, Render, Scene, Shape};
 pub use space::Space;
+pub use tree::SubgoalTree;
 
 /// The one RNG type of the workspace: seeded, portable, serialisable
 /// (ChaCha8). Every component takes `&mut Rng` explicitly; there is no global RNG.

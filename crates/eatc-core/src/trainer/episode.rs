@@ -1,0 +1,433 @@
+//! One training episode: top-down construction (Alg. 4), bottom-up traversal
+//! with the generator and REACH (Alg. 5), and the planner's credit assignment.
+
+use super::{agent_input, subtask_budget, Trainer};
+use crate::{
+    ActMode, Agent, EnvGenerator, MidpointSample, Perturbable, Perturbation, Planner, Restore,
+    SegmentRecord, TaskRef, TrainError, Transition,
+};
+
+/// One entry of a layer's working sequence of sub-goals.
+#[derive(Debug, Clone)]
+pub(super) struct Item {
+    /// Phase the sub-goal belongs to.
+    pub phase: usize,
+    /// Index of the tree segment (within its phase's layer) it completes or
+    /// subdivides.
+    pub seg: usize,
+    /// The sub-goal.
+    pub goal: Vec<f32>,
+    /// Whether it is the phase target (reached when the environment advances
+    /// its phase rather than by distance).
+    pub target: bool,
+}
+
+/// Result of one sub-task.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct SubtaskResult {
+    pub steps: usize,
+    pub reached: bool,
+    pub env_ended: bool,
+    pub solved: bool,
+    pub reward: f32,
+    pub collided: bool,
+}
+
+/// Per-attempt bookkeeping of a layer: costs per (phase, segment).
+struct LayerCosts {
+    costs: Vec<Vec<Option<f32>>>,
+}
+
+impl<E, A, P, G> Trainer<E, A, P, G>
+where
+    E: Perturbable + Restore,
+    A: Agent,
+    P: Planner,
+    G: EnvGenerator,
+{
+    /// The layer-`k` sequence of sub-goals over all phases.
+    pub(super) fn layer_items(trees: &[crate::SubgoalTree], k: usize) -> Vec<Item> {
+        let mut items = Vec::new();
+        for (phase, tree) in trees.iter().enumerate() {
+            let last = 1usize << tree.depth();
+            for (seg, (_, to)) in tree.layer_segments(k).enumerate() {
+                items.push(Item {
+                    phase,
+                    seg,
+                    goal: tree.point(to).to_vec(),
+                    target: to == last,
+                });
+            }
+        }
+        items
+    }
+
+    /// Run the agent toward `goal` for up to `budget` steps. With
+    /// `learn = true` transitions are stored and actions explore.
+    pub(super) fn run_subtask(
+        &mut self,
+        goal: &[f32],
+        target: bool,
+        budget: usize,
+        layer: usize,
+        learn: bool,
+    ) -> SubtaskResult {
+        let spec = self.env.spec();
+        let (od, gd, ad) = (
+            spec.observation.flat_dim(),
+            spec.goal.flat_dim(),
+            spec.action.flat_dim(),
+        );
+        let eps = spec.goal_tolerance;
+        let id = od + 2 * gd;
+        let mut obs = vec![0.0; od];
+        let mut achieved = vec![0.0; gd];
+        let mut input = vec![0.0; id];
+        let mut next_input = vec![0.0; id];
+        let mut action = vec![0.0; ad];
+        let mode = if learn {
+            ActMode::Explore
+        } else {
+            ActMode::Deterministic
+        };
+        self.env.observe(&mut obs);
+        self.env.achieved_goal(&mut achieved);
+        agent_input(&obs, goal, &achieved, &mut input);
+        let start_phase = self.env.phase();
+        let mut reward_sum = 0.0;
+        for step in 1..=budget {
+            self.agent
+                .act(&input, mode, &mut self.state.rng, &mut action);
+            let out = self.env.step(&action, &mut self.state.rng, &mut obs);
+            self.env.achieved_goal(&mut achieved);
+            let advanced = self.env.phase() > start_phase;
+            let reached_goal = if target {
+                advanced
+            } else {
+                !advanced && self.env.goal_distance(&achieved, goal) <= eps
+            };
+            reward_sum += out.reward;
+            if learn {
+                self.state.env_steps += 1;
+                let bonus = if reached_goal {
+                    self.env.subgoal_reward(layer)
+                } else {
+                    0.0
+                };
+                agent_input(&obs, goal, &achieved, &mut next_input);
+                let terminated = out.terminated || reached_goal;
+                let truncated = !terminated && (out.truncated || step == budget || advanced);
+                self.agent.observe(&Transition {
+                    obs: &input,
+                    action: &action,
+                    reward: out.reward + bonus,
+                    next_obs: &next_input,
+                    terminated,
+                    truncated,
+                });
+                std::mem::swap(&mut input, &mut next_input);
+            } else {
+                agent_input(&obs, goal, &achieved, &mut input);
+            }
+            if out.terminated || out.truncated || reached_goal || advanced {
+                return SubtaskResult {
+                    steps: step,
+                    reached: reached_goal || advanced,
+                    env_ended: out.terminated || out.truncated,
+                    solved: out.success,
+                    reward: reward_sum,
+                    collided: self.env.collided(),
+                };
+            }
+        }
+        SubtaskResult {
+            steps: budget,
+            reached: false,
+            env_ended: false,
+            solved: false,
+            reward: reward_sum,
+            collided: false,
+        }
+    }
+
+    /// One episode on `task`; returns whether layer 0 solved it.
+    pub(super) fn episode(&mut self, task: TaskRef) -> Result<bool, TrainError> {
+        let spec = self.env.spec().clone();
+        let gd = spec.goal.flat_dim();
+        let mut obs = vec![0.0; spec.observation.flat_dim()];
+        self.env.reset(task, &mut self.state.rng, &mut obs);
+        let e0 = self.env.save_state();
+        let mut ctx = vec![0.0; spec.context_dim];
+        self.env.context(&mut ctx);
+        let depth = self.cfg.effective_depth();
+
+        // --- top-down (Alg. 4) ------------------------------------------------
+        let (mut start, mut target) = (vec![0.0; gd], vec![0.0; gd]);
+        let mut trees = Vec::new();
+        let mut pending = Vec::new();
+        for p in 0..self.env.phases() {
+            self.env.phase_endpoints(p, &mut start, &mut target);
+            let tree = self.build_tree(
+                &start,
+                &target,
+                &ctx,
+                ActMode::Explore,
+                true,
+                &mut pending,
+                p,
+            )?;
+            trees.push(tree);
+        }
+        self.state.last_tree = (0..=depth).map(|k| trees[0].layer_points(k)).collect();
+
+        // --- bottom-up (Alg. 5) -----------------------------------------------
+        let mut measured: Vec<Vec<Vec<Option<f32>>>> = vec![Vec::new(); depth + 1];
+        let mut solved0 = false;
+        for k in (0..=depth).rev() {
+            let (solved, costs) = self.run_layer(k, &trees, &e0, &ctx)?;
+            measured[k] = costs.costs;
+            if k == 0 {
+                solved0 = solved;
+            }
+        }
+
+        // --- credit assignment (SPEC §2) ----------------------------------------
+        if self.state.counters.layer_costs.len() < depth + 1 {
+            self.state
+                .counters
+                .layer_costs
+                .resize(depth + 1, (0.0, 0.0, 0));
+        }
+        let planner = &self.planner;
+        let mids = charge_midpoints(&pending, &trees, &measured, &ctx, |a, b| {
+            planner.segment_cost(a, b, &ctx)
+        });
+        // per-layer measured vs predicted cost of the whole layer path (paper Fig. 5b)
+        for k in 0..=depth {
+            let (mut meas, mut pred) = (0.0f64, 0.0f64);
+            for (phase, tree) in trees.iter().enumerate() {
+                for (seg, (a, b)) in tree.layer_segments(k).enumerate() {
+                    let p = self
+                        .planner
+                        .segment_cost(tree.point(a), tree.point(b), &ctx)
+                        as f64;
+                    pred += p;
+                    meas += measured[k]
+                        .get(phase)
+                        .and_then(|c| c.get(seg).copied().flatten())
+                        .map_or(p, f64::from);
+                }
+            }
+            let slot = &mut self.state.counters.layer_costs[k];
+            slot.0 += meas;
+            slot.1 += pred;
+            slot.2 += 1;
+        }
+        self.state.midpoints = mids;
+        Ok(solved0)
+    }
+
+    /// Bottom-up traversal of layer `k` with the generator and bounded REACH.
+    fn run_layer(
+        &mut self,
+        k: usize,
+        trees: &[crate::SubgoalTree],
+        e0: &E::State,
+        ctx: &[f32],
+    ) -> Result<(bool, LayerCosts), TrainError> {
+        let gd = self.env.spec().goal.flat_dim();
+        let mut seq = Self::layer_items(trees, k);
+        let uses_eg = self.cfg.method.uses_generator();
+        let max_replans = if self.cfg.method.uses_planner() {
+            self.cfg.max_replans
+        } else {
+            0
+        };
+        let mut obs = vec![0.0; self.env.spec().observation.flat_dim()];
+        let mut achieved = vec![0.0; gd];
+        let mut prev = vec![0.0; gd];
+        let pdim = self.env.perturbation_obs_dim();
+        let mut s_e = vec![0.0; super::generator_state_dim(&self.env)];
+        let mut b = vec![0.0; self.env.perturbation_space().flat_dim()];
+        let mut replans = 0;
+        let mut layer_steps = 0usize;
+        let phases = trees.len();
+        loop {
+            // restore E_0 and s0 (Alg. 5 line 5)
+            self.env.restore_state(e0);
+            self.env.observe(&mut obs);
+            let budget = subtask_budget(&self.env, k);
+            let mut acc: Vec<Vec<Option<f32>>> = vec![vec![None; 1 << k]; phases];
+            let mut pending_eg: Option<f32> = None;
+            let mut eg_return = 0.0f64;
+            let mut solved = false;
+            let mut failed_at = None;
+            trees[0].point(0).clone_into(&mut prev);
+            for idx in 0..seq.len() {
+                if self.env.phase() > seq[idx].phase {
+                    continue; // phase finished early: its remaining sub-goals are moot
+                }
+                if self.env.phase() < seq[idx].phase {
+                    break; // cannot happen: a phase target is reached only by advancing
+                }
+                self.env.achieved_goal(&mut achieved);
+                if uses_eg {
+                    if let Some(r) = pending_eg.take() {
+                        self.generator.reward(r, false);
+                    }
+                    self.env.perturbation_obs(&mut s_e[..pdim]);
+                    s_e[pdim..pdim + gd].copy_from_slice(&prev);
+                    s_e[pdim + gd..pdim + 2 * gd].copy_from_slice(&seq[idx].goal);
+                    s_e[pdim + 2 * gd..].copy_from_slice(&achieved);
+                    self.generator
+                        .propose(&s_e, ActMode::Explore, &mut self.state.rng, &mut b);
+                    self.state.counters.proposals += 1;
+                    if self.env.perturb(&b) == Perturbation::RevertedInfeasible {
+                        self.state.counters.infeasible += 1;
+                    }
+                }
+                let item = seq[idx].clone();
+                let r = self.run_subtask(&item.goal, item.target, budget, k, true);
+                layer_steps += r.steps;
+                let cost = if r.reached {
+                    r.steps as f32
+                } else {
+                    budget as f32 * (1.0 + self.cfg.failure_penalty)
+                };
+                let slot = &mut acc[item.phase][item.seg];
+                *slot = Some(slot.unwrap_or(0.0) + cost);
+                self.push_segment(SegmentRecord {
+                    start: achieved.clone(),
+                    end: item.goal.clone(),
+                    ctx: ctx.to_vec(),
+                    cost,
+                    success: r.reached,
+                    layer: k,
+                });
+                self.state.counters.subtasks += 1;
+                if r.reached {
+                    self.state.counters.subtasks_reached += 1;
+                }
+                let r_e = if r.reached { -1.0 } else { 0.0 };
+                eg_return += r_e as f64;
+                pending_eg = Some(r_e);
+                prev.copy_from_slice(&item.goal);
+                if r.solved {
+                    solved = true;
+                    break;
+                }
+                if r.env_ended {
+                    break;
+                }
+                if !r.reached {
+                    failed_at = Some(idx);
+                    break;
+                }
+            }
+            if uses_eg {
+                if let Some(r) = pending_eg.take() {
+                    self.generator.reward(r, true);
+                }
+                self.state.counters.eg_return_sum += eg_return;
+                self.state.counters.eg_episodes += 1;
+            }
+            // REACH: re-plan a failed sub-task with a temporary midpoint, restart the layer
+            if let Some(idx) = failed_at {
+                if replans < max_replans {
+                    replans += 1;
+                    self.state.counters.replans += 1;
+                    self.env.achieved_goal(&mut achieved);
+                    let mut g = vec![0.0; gd];
+                    let goal = seq[idx].goal.clone();
+                    self.planner.propose(
+                        &achieved,
+                        &goal,
+                        ctx,
+                        ActMode::Explore,
+                        &mut self.state.rng,
+                        &mut g,
+                    );
+                    if g.iter().any(|v| !v.is_finite()) {
+                        for ((gi, a), b) in g.iter_mut().zip(&achieved).zip(&goal) {
+                            *gi = 0.5 * (a + b);
+                        }
+                    }
+                    self.env.project_subgoal(&mut g);
+                    let temp = Item {
+                        phase: seq[idx].phase,
+                        seg: seq[idx].seg,
+                        goal: g,
+                        target: false,
+                    };
+                    seq.insert(idx, temp);
+                    continue;
+                }
+            }
+            self.state.counters.layers += 1;
+            if solved {
+                self.state.counters.layers_solved += 1;
+            }
+            // learn after each layer (Alg. 5 line 11)
+            let updates = (layer_steps as f32 * self.cfg.updates_per_step).round() as usize;
+            let stats = self.agent.train(updates, &mut self.state.rng)?;
+            if !stats.0.is_empty() {
+                self.state.counters.agent_stats = stats;
+            }
+            if uses_eg {
+                let stats = self.generator.train(&mut self.state.rng)?;
+                if !stats.0.is_empty() {
+                    self.state.counters.eg_stats = stats;
+                }
+            }
+            return Ok((solved, LayerCosts { costs: acc }));
+        }
+    }
+
+    fn push_segment(&mut self, rec: SegmentRecord) {
+        if self.state.segments.len() >= self.cfg.planner_data_capacity {
+            self.state.segments.pop_front();
+        }
+        self.state.segments.push_back(rec);
+    }
+}
+
+/// A midpoint sampled in top-down construction: (phase, layer, left parent,
+/// midpoint, raw sample) — tree array indices.
+pub(crate) type Pending = (usize, usize, usize, usize, Vec<f32>);
+
+/// Credit assignment (SPEC §2): a midpoint inserted between (a, b) at layer k
+/// is charged its two child segments of layer k, c(a, g) + c(g, b); a segment's
+/// cost is the measured one where layer k executed it, else `model(a, b)`.
+pub(crate) fn charge_midpoints(
+    pending: &[Pending],
+    trees: &[crate::SubgoalTree],
+    measured: &[Vec<Vec<Option<f32>>>],
+    ctx: &[f32],
+    model: impl Fn(&[f32], &[f32]) -> f32,
+) -> Vec<MidpointSample> {
+    let cost = |phase: usize, k: usize, seg: usize, a: &[f32], b: &[f32]| {
+        measured
+            .get(k)
+            .and_then(|m| m.get(phase))
+            .and_then(|c| c.get(seg).copied().flatten())
+            .unwrap_or_else(|| model(a, b))
+    };
+    pending
+        .iter()
+        .map(|(phase, k, l, m, raw)| {
+            let tree = &trees[*phase];
+            let s = 1usize << (tree.depth() - k);
+            let r = m + s;
+            let c = cost(*phase, *k, l / s, tree.point(*l), tree.point(*m))
+                + cost(*phase, *k, m / s, tree.point(*m), tree.point(r));
+            MidpointSample {
+                a: tree.point(*l).to_vec(),
+                b: tree.point(r).to_vec(),
+                ctx: ctx.to_vec(),
+                sample: raw.clone(),
+                layer: *k,
+                cost: c,
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,143 @@
+//! The test protocol (paper §5, App. C; SPEC §2): no generator, no learning; the
+//! planner builds each phase's tree deterministically and the agent follows the
+//! bottom layer with deterministic actions, moving on when a sub-goal is reached
+//! or its budget is spent; success is the task's own success within the horizon.
+
+use super::{subtask_budget, Trainer};
+use crate::{
+    ActMode, Agent, EnvGenerator, Perturbable, Planner, Restore, Split, TaskRef, TrainError,
+};
+use serde::{Deserialize, Serialize};
+
+/// Evaluation of one split.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SplitReport {
+    /// Tasks evaluated.
+    pub tasks: usize,
+    /// Fraction of tasks solved.
+    pub success_rate: f64,
+    /// Mean environment return (without sub-goal rewards).
+    pub mean_return: f64,
+    /// Fraction of episodes that ended in a collision (arm).
+    pub collision_rate: f64,
+    /// Mean episode length.
+    pub mean_steps: f64,
+}
+
+/// The two Table 2 columns.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct EvalReport {
+    /// New random environments never used in training.
+    pub heldout_env: SplitReport,
+    /// Training environments with new tasks.
+    pub heldout_task: SplitReport,
+}
+
+impl<E, A, P, G> Trainer<E, A, P, G>
+where
+    E: Perturbable + Restore,
+    A: Agent,
+    P: Planner,
+    G: EnvGenerator,
+{
+    /// Evaluate on `tasks` tasks of each held-out split. Uses its own RNG
+    /// (seeded from the run seed and the task), so evaluating does not change
+    /// the course of training.
+    pub fn evaluate(&mut self, tasks: usize) -> Result<EvalReport, TrainError> {
+        let mut report = EvalReport::default();
+        for split in [Split::HeldOutEnv, Split::HeldOutTask] {
+            let suite = self.env.spec().suite;
+            let n = suite.len(split);
+            let m = tasks.min(n).max(1);
+            let mut r = SplitReport {
+                tasks: m,
+                ..Default::default()
+            };
+            for i in 0..m {
+                let task = suite.task(split, i * n / m);
+                let (ok, ret, collided, steps) = self.eval_task(task, i as u64)?;
+                r.success_rate += ok as u8 as f64;
+                r.mean_return += ret as f64;
+                r.collision_rate += collided as u8 as f64;
+                r.mean_steps += steps as f64;
+            }
+            for v in [
+                &mut r.success_rate,
+                &mut r.mean_return,
+                &mut r.collision_rate,
+                &mut r.mean_steps,
+            ] {
+                *v /= m as f64;
+            }
+            match split {
+                Split::HeldOutEnv => report.heldout_env = r,
+                _ => report.heldout_task = r,
+            }
+        }
+        Ok(report)
+    }
+
+    /// One test episode: (success, return, collided, steps).
+    pub fn eval_task(
+        &mut self,
+        task: TaskRef,
+        salt: u64,
+    ) -> Result<(bool, f32, bool, usize), TrainError> {
+        let eval_rng = crate::rng_from_seed(
+            self.seed ^ 0xe7a1_0000 ^ salt.wrapping_mul(0x9e37_79b9_7f4a_7c15),
+        );
+        let train_rng = std::mem::replace(&mut self.state.rng, eval_rng);
+        let result = self.eval_task_inner(task);
+        self.state.rng = train_rng;
+        result
+    }
+
+    fn eval_task_inner(&mut self, task: TaskRef) -> Result<(bool, f32, bool, usize), TrainError> {
+        let spec = self.env.spec().clone();
+        let gd = spec.goal.flat_dim();
+        let mut obs = vec![0.0; spec.observation.flat_dim()];
+        self.env.reset(task, &mut self.state.rng, &mut obs);
+        let mut ctx = vec![0.0; spec.context_dim];
+        self.env.context(&mut ctx);
+        let depth = self.cfg.effective_depth();
+        let (mut start, mut target) = (vec![0.0; gd], vec![0.0; gd]);
+        let mut trees = Vec::new();
+        let mut pending = Vec::new();
+        for p in 0..self.env.phases() {
+            self.env.phase_endpoints(p, &mut start, &mut target);
+            trees.push(self.build_tree(
+                &start,
+                &target,
+                &ctx,
+                ActMode::Deterministic,
+                false,
+                &mut pending,
+                p,
+            )?);
+        }
+        let seq = Self::layer_items(&trees, depth);
+        let budget = subtask_budget(&self.env, depth);
+        let (mut ret, mut steps) = (0.0f32, 0usize);
+        for (idx, item) in seq.iter().enumerate() {
+            if self.env.phase() > item.phase {
+                continue;
+            }
+            // the final sub-goal keeps the rest of the horizon
+            let b = if idx + 1 == seq.len() {
+                spec.horizon
+            } else {
+                budget
+            };
+            let r = self.run_subtask(&item.goal, item.target, b, depth, false);
+            ret += r.reward;
+            steps += r.steps;
+            if r.solved {
+                return Ok((true, ret, false, steps));
+            }
+            if r.env_ended {
+                return Ok((false, ret, r.collided, steps));
+            }
+        }
+        Ok((false, ret, false, steps))
+    }
+}
