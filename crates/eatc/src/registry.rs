@@ -1,0 +1,187 @@
+//! The registered environments: name → constructor.
+//!
+//! To add an environment (e.g. `pusher`, `arm`): add a variant to [`EnvName`]
+//! (and to [`EnvName::ALL`], [`EnvName::as_str`], [`EnvName::description`]),
+//! a variant to [`LoadedEnv`], and a match arm in [`EnvName::build`].
+
+use anyhow::{bail, Result};
+use eatc_core::{Env, Render, Split, TaskRef};
+use eatc_gridworld::{GridConfig, GridEnv, TaskKind};
+use std::fmt;
+use std::str::FromStr;
+
+/// A registered environment name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[allow(
+    clippy::enum_variant_names,
+    reason = "variants spell the registered names; `pusher` and `arm` join later"
+)]
+pub enum EnvName {
+    /// `gridworld-hunting`.
+    GridworldHunting,
+    /// `gridworld-scavenging`.
+    GridworldScavenging,
+    /// `gridworld-salad`.
+    GridworldSalad,
+}
+
+impl EnvName {
+    /// Every registered environment, in listing order.
+    pub const ALL: [EnvName; 3] = [
+        EnvName::GridworldHunting,
+        EnvName::GridworldScavenging,
+        EnvName::GridworldSalad,
+    ];
+
+    /// Every registered environment.
+    pub fn all() -> &'static [EnvName] {
+        &Self::ALL
+    }
+
+    /// The registered name.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            EnvName::GridworldHunting => "gridworld-hunting",
+            EnvName::GridworldScavenging => "gridworld-scavenging",
+            EnvName::GridworldSalad => "gridworld-salad",
+        }
+    }
+
+    /// One line about the task.
+    pub const fn description(self) -> &'static str {
+        match self {
+            EnvName::GridworldHunting => {
+                "10x10 grid: pick up wood, place it on metal (axe), place the axe on the moving deer"
+            }
+            EnvName::GridworldScavenging => {
+                "10x10 grid: eat 2 food items (2 points each) while a predator chases you"
+            }
+            EnvName::GridworldSalad => {
+                "10x10 grid: pick up lettuce, place it on the tomato (salad), place the salad on the plate"
+            }
+        }
+    }
+
+    /// The comma-separated list of known names (for error messages).
+    pub fn known() -> String {
+        Self::ALL.map(EnvName::as_str).join(", ")
+    }
+
+    /// Build the environment with suite seed `seed`.
+    pub fn build(self, seed: u64) -> Result<LoadedEnv> {
+        let grid = |kind| -> Result<LoadedEnv> {
+            let env = GridEnv::new(
+                kind,
+                GridConfig {
+                    seed,
+                    ..GridConfig::default()
+                },
+            )?;
+            Ok(LoadedEnv::Grid(Box::new(env)))
+        };
+        match self {
+            EnvName::GridworldHunting => grid(TaskKind::Hunting),
+            EnvName::GridworldScavenging => grid(TaskKind::Scavenging),
+            EnvName::GridworldSalad => grid(TaskKind::Salad),
+        }
+    }
+}
+
+impl fmt::Display for EnvName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for EnvName {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|n| n.as_str() == s)
+            .ok_or_else(|| {
+                format!(
+                    "unknown environment `{s}`; known environments: {}",
+                    Self::known()
+                )
+            })
+    }
+}
+
+/// An environment that can be stepped and drawn, whatever its simulator.
+pub trait RenderEnv: Env + Render {}
+impl<T: Env + Render> RenderEnv for T {}
+
+/// A constructed environment of any registered kind.
+pub enum LoadedEnv {
+    /// A gridworld task.
+    Grid(Box<GridEnv>),
+}
+
+impl LoadedEnv {
+    /// The environment through the generic traits.
+    pub fn as_dyn(&mut self) -> &mut dyn RenderEnv {
+        match self {
+            LoadedEnv::Grid(g) => g.as_mut(),
+        }
+    }
+}
+
+/// Which split a command-line `--split` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SplitArg {
+    /// The training environments and their tasks.
+    Train,
+    /// The held-out test environments.
+    Test,
+    /// The training environments with new (held-out) tasks.
+    HeldoutTask,
+}
+
+impl SplitArg {
+    /// The core split.
+    pub const fn split(self) -> Split {
+        match self {
+            SplitArg::Train => Split::Train,
+            SplitArg::Test => Split::HeldOutEnv,
+            SplitArg::HeldoutTask => Split::HeldOutTask,
+        }
+    }
+}
+
+/// Resolve `--split`/`--index`/`--task` into a task of `env`'s suite, with an
+/// error naming the valid ranges.
+pub fn task_ref(
+    env: &dyn RenderEnv,
+    split: SplitArg,
+    index: usize,
+    task: usize,
+) -> Result<TaskRef> {
+    let spec = env.spec();
+    let suite = spec.suite;
+    let t = TaskRef {
+        split: split.split(),
+        env: index,
+        task,
+    };
+    if !suite.contains(t) {
+        let (envs, per) = match t.split {
+            Split::Train => (suite.train_envs, suite.tasks_per_train_env),
+            Split::HeldOutEnv => (suite.test_envs, suite.tasks_per_test_env),
+            Split::HeldOutTask => (suite.train_envs, suite.heldout_tasks_per_train_env),
+        };
+        bail!(
+            "{}: no environment {index} / task {task} in split {split:?}; this split has environments 0..={} with tasks 0..={} (splits: train {}x{}, test {}x{}, heldout-task {}x{})",
+            spec.name,
+            envs - 1,
+            per - 1,
+            suite.train_envs,
+            suite.tasks_per_train_env,
+            suite.test_envs,
+            suite.tasks_per_test_env,
+            suite.train_envs,
+            suite.heldout_tasks_per_train_env
+        );
+    }
+    Ok(t)
+}

@@ -1,0 +1,177 @@
+//! Integration tests of the `eatc` binary.
+
+use std::path::PathBuf;
+use std::process::{Command, Output, Stdio};
+
+fn eatc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_eatc"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("the eatc binary runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("eatc-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn envs_lists_the_registered_names() {
+    let out = eatc(&["envs"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    for name in [
+        "gridworld-hunting",
+        "gridworld-scavenging",
+        "gridworld-salad",
+    ] {
+        assert!(s.contains(name), "`eatc envs` does not list {name}:\n{s}");
+    }
+}
+
+/// Width and height from a PNG's IHDR chunk, after checking the signature.
+fn png_size(bytes: &[u8]) -> (u32, u32) {
+    assert!(bytes.len() > 33, "PNG too short");
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG signature");
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let be = |i: usize| u32::from_be_bytes(bytes[i..i + 4].try_into().unwrap());
+    (be(16), be(20))
+}
+
+#[test]
+fn render_writes_a_valid_png_with_a_readable_picture() {
+    let path = tmp("frame.png");
+    let out = eatc(&[
+        "render",
+        "--env",
+        "gridworld-hunting",
+        "--seed",
+        "3",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let bytes = std::fs::read(&path).unwrap();
+    let (w, h) = png_size(&bytes);
+    assert_eq!(w, 900);
+    assert!(h > 600 && h < 1000, "height {h}");
+    // a drawn picture compresses worse than a blank one
+    assert!(
+        bytes.len() > 10_000,
+        "PNG of {} bytes looks empty",
+        bytes.len()
+    );
+    assert!(
+        bytes.ends_with(&[0xAE, 0x42, 0x60, 0x82]),
+        "PNG lacks its IEND chunk"
+    );
+}
+
+#[test]
+fn render_svg_after_some_steps() {
+    let path = tmp("frame.svg");
+    let out = eatc(&[
+        "render",
+        "--env",
+        "gridworld-scavenging",
+        "--split",
+        "test",
+        "--index",
+        "5",
+        "--steps",
+        "20",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let svg = std::fs::read_to_string(&path).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("</svg>"));
+    assert!(
+        svg.contains("gridworld-scavenging"),
+        "the caption is in the SVG"
+    );
+}
+
+#[test]
+fn unknown_env_is_an_error_listing_the_known_names() {
+    let out = eatc(&["render", "--env", "gridworld-fishing", "--out", "x.png"]);
+    assert!(!out.status.success());
+    let e = text(&out.stderr);
+    assert!(
+        e.contains("gridworld-fishing")
+            && e.contains("gridworld-hunting")
+            && e.contains("gridworld-salad"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_seed_and_index_are_clear_errors() {
+    let out = eatc(&[
+        "render",
+        "--env",
+        "gridworld-salad",
+        "--seed",
+        "-1",
+        "--out",
+        "x.png",
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("seed must be an unsigned integer"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = eatc(&[
+        "render",
+        "--env",
+        "gridworld-salad",
+        "--split",
+        "test",
+        "--index",
+        "100",
+        "--out",
+        "x.png",
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("0..=99"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = eatc(&["render", "--env", "gridworld-salad", "--out", "x.jpg"]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains(".png or .svg"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn play_without_a_terminal_fails_instead_of_hanging() {
+    let out = eatc(&["play", "--env", "gridworld-hunting", "--seed", "3"]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("not a TTY"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn help_explains_each_subcommand() {
+    let out = eatc(&["--help"]);
+    let s = text(&out.stdout);
+    for sub in ["envs", "render", "play"] {
+        assert!(s.contains(sub), "{s}");
+    }
+    let out = eatc(&["play", "--help"]);
+    assert!(text(&out.stdout).contains("pick"), "{}", text(&out.stdout));
+}
