@@ -1,1 +1,38 @@
-//! # eatc-planner (under construction)
+//! # eatc-planner
+//!
+//! The EAT-C path planner π_p(g | g_i, g_j, ctx) (paper §3.2.1, Eq. 2–3,
+//! App. C) and its segment-cost model c_φ(a, b, ctx), implementing
+//! [`eatc_core::Planner`]. Applied recursively by the trainer it builds the
+//! sub-goal tree (the tree itself is [`eatc_core::SubgoalTree`]).
+//!
+//! - **Policy**: a diagonal Gaussian over the midpoint in the goal space
+//!   normalised to `[−1, 1]`, with mean = midpoint of the two goals + an MLP
+//!   offset of (a, b, ctx) and a learned state-independent log-std; the
+//!   context (obstacle parameters) lets it plan around obstacles.
+//! - **Training**: REINFORCE on the midpoints of the previous episode, each
+//!   charged c(a, g) + c(g, b) by the trainer, with a running-mean baseline per
+//!   layer and batch-normalised advantages.
+//! - **Cost model**: an MLP regressing `log(1 + τ)` on D_p's executed
+//!   segments; before enough data, the Euclidean distance scaled to steps.
+//!
+//! ```
+//! use eatc_core::{ActMode, Planner, SegmentRecord, Space};
+//! use eatc_planner::{PathPlanner, PlannerConfig};
+//!
+//! let goal_space = Space::uniform_box(2, -0.5, 0.5);
+//! let mut rng = eatc_core::rng_from_seed(0);
+//! let mut p = PathPlanner::new(PlannerConfig::default(), &goal_space, 0, 0.05, &mut rng).unwrap();
+//! let mut g = [0.0f32; 2];
+//! p.propose(&[-0.4, -0.4], &[0.4, 0.4], &[], ActMode::Deterministic, &mut rng, &mut g);
+//! // an untrained planner proposes (close to) the midpoint
+//! assert!(g[0].abs() < 0.2 && g[1].abs() < 0.2, "{g:?}");
+//! // before any data the cost is the Euclidean distance in steps (1 / ε per unit)
+//! let c = p.segment_cost(&[0.0, 0.0], &[0.3, 0.4], &[]);
+//! assert!((c - 10.0).abs() < 1e-4);
+//! ```
+
+mod config;
+mod planner;
+
+pub use config::PlannerConfig;
+pub use planner::{PathPlanner, PlannerError};

@@ -1,0 +1,433 @@
+//! [`PathPlanner`]: π_p and c_φ on eatc-tensor.
+
+use crate::PlannerConfig;
+use eatc_core::{ActMode, MidpointSample, Persist, PersistError, Planner, Rng, SegmentRecord, Space, Stats, TrainError};
+use eatc_tensor::{Activation, Adam, AdamConfig, Graph, Mlp, ParamId, ParamStore, SaveLayout, Threads};
+use rand::Rng as _;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
+use std::path::Path;
+
+/// Constructing a planner failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlannerError {
+    /// The goal space must be a box with finite bounds.
+    #[error("planner: the goal space must be a box with finite bounds, got {0}")]
+    GoalSpace(String),
+    /// A config value is out of range.
+    #[error("planner config: {0}")]
+    Config(String),
+}
+
+/// Counters and baselines saved with the weights.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct Bookkeeping {
+    /// Running-mean cost baseline per layer (index = layer).
+    baselines: Vec<Option<f32>>,
+    /// Cost-model gradient steps taken.
+    cost_updates: u64,
+    /// Policy gradient steps taken.
+    policy_updates: u64,
+}
+
+/// The path planner: a Gaussian sub-goal policy and a learned cost model.
+pub struct PathPlanner {
+    cfg: PlannerConfig,
+    low: Vec<f32>,
+    high: Vec<f32>,
+    ctx_dim: usize,
+    steps_per_unit: f32,
+    pi: ParamStore,
+    pi_net: Mlp,
+    log_std: ParamId,
+    pi_opt: Adam,
+    cost: ParamStore,
+    cost_net: Mlp,
+    cost_opt: Adam,
+    book: Bookkeeping,
+    graph: Graph,
+    query: RefCell<Graph>,
+    feats: Vec<f32>,
+}
+
+impl std::fmt::Debug for PathPlanner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PathPlanner").field("cfg", &self.cfg).field("book", &self.book).finish_non_exhaustive()
+    }
+}
+
+impl PathPlanner {
+    /// A planner for goals in `goal_space` (a finite box), environment
+    /// contexts of `ctx_dim` values and goal tolerance `eps` (for the
+    /// Euclidean prior).
+    pub fn new(cfg: PlannerConfig, goal_space: &Space, ctx_dim: usize, eps: f32, rng: &mut Rng) -> Result<Self, PlannerError> {
+        let Some((low, high)) = goal_space.bounds() else {
+            return Err(PlannerError::GoalSpace(format!("{goal_space:?}")));
+        };
+        if low.iter().chain(high).any(|v| !v.is_finite()) || low.iter().zip(high).any(|(l, h)| h <= l) {
+            return Err(PlannerError::GoalSpace(format!("{goal_space:?}")));
+        }
+        if cfg.hidden.is_empty() || cfg.hidden.contains(&0) {
+            return Err(PlannerError::Config(format!("planner.hidden = {:?} (non-empty, no zero)", cfg.hidden)));
+        }
+        if cfg.min_log_std > cfg.max_log_std {
+            return Err(PlannerError::Config(format!(
+                "planner.min_log_std = {} > planner.max_log_std = {}",
+                cfg.min_log_std, cfg.max_log_std
+            )));
+        }
+        let gd = low.len();
+        let input = 2 * gd + ctx_dim;
+        let sizes = |out: usize| {
+            let mut s = vec![input];
+            s.extend(&cfg.hidden);
+            s.push(out);
+            s
+        };
+        let mut pi = ParamStore::new();
+        let pi_net = Mlp::with_activations(&mut pi, "planner.policy", &sizes(gd), Activation::Relu, Activation::Identity, rng);
+        // start close to the geometric midpoint: shrink the last layer
+        let last = pi_net.layers()[pi_net.layers().len() - 1];
+        pi.value_mut(last.weight).iter_mut().for_each(|w| *w *= 0.01);
+        pi.value_mut(last.bias).fill(0.0);
+        let log_std = pi.add("planner.log_std", 1, gd, SaveLayout::Vector, &vec![cfg.init_log_std; gd]);
+        let pi_opt = Adam::new(&pi, AdamConfig::with_lr(cfg.lr));
+        let mut cost = ParamStore::new();
+        let cost_net = Mlp::with_activations(&mut cost, "planner.cost", &sizes(1), Activation::Relu, Activation::Identity, rng);
+        let cost_opt = Adam::new(&cost, AdamConfig::with_lr(cfg.cost_lr));
+        let steps_per_unit = if cfg.prior_steps_per_unit > 0.0 { cfg.prior_steps_per_unit } else { 1.0 / eps.max(1e-6) };
+        Ok(PathPlanner {
+            low: low.to_vec(),
+            high: high.to_vec(),
+            ctx_dim,
+            steps_per_unit,
+            pi,
+            pi_net,
+            log_std,
+            pi_opt,
+            cost,
+            cost_net,
+            cost_opt,
+            book: Bookkeeping::default(),
+            graph: Graph::new(Threads::Single),
+            query: RefCell::new(Graph::new(Threads::Single)),
+            feats: Vec::new(),
+            cfg,
+        })
+    }
+
+    fn gd(&self) -> usize {
+        self.low.len()
+    }
+
+    fn norm(&self, i: usize, x: f32) -> f32 {
+        2.0 * (x - self.low[i]) / (self.high[i] - self.low[i]) - 1.0
+    }
+
+    fn denorm(&self, i: usize, x: f32) -> f32 {
+        self.low[i] + 0.5 * (x + 1.0) * (self.high[i] - self.low[i])
+    }
+
+    /// Append the normalised features (â, b̂, ctx) of one row to `out`.
+    fn features(&self, a: &[f32], b: &[f32], ctx: &[f32], out: &mut Vec<f32>) {
+        assert_eq!(ctx.len(), self.ctx_dim, "planner: context length");
+        out.extend(a.iter().enumerate().map(|(i, v)| self.norm(i, *v)));
+        out.extend(b.iter().enumerate().map(|(i, v)| self.norm(i, *v)));
+        out.extend_from_slice(ctx);
+    }
+
+    fn clamped_log_std(&self) -> Vec<f32> {
+        self.pi.value(self.log_std).iter().map(|v| v.clamp(self.cfg.min_log_std, self.cfg.max_log_std)).collect()
+    }
+
+    /// Mean log-std of the policy (for logging).
+    pub fn mean_log_std(&self) -> f32 {
+        let v = self.clamped_log_std();
+        v.iter().sum::<f32>() / v.len() as f32
+    }
+
+    /// Whether the learned cost model is in use (enough data seen).
+    pub fn cost_model_active(&self) -> bool {
+        self.book.cost_updates > 0
+    }
+
+    fn train_policy(&mut self, mids: &[MidpointSample], stats: &mut Stats) -> Result<(), TrainError> {
+        let gd = self.gd();
+        let n = mids.len();
+        let depth = mids.iter().map(|m| m.layer).max().unwrap_or(0);
+        if self.book.baselines.len() <= depth {
+            self.book.baselines.resize(depth + 1, None);
+        }
+        // advantages against the per-layer running mean (before updating it)
+        let mut adv: Vec<f32> = mids.iter().map(|m| m.cost - self.book.baselines[m.layer].unwrap_or(m.cost)).collect();
+        let mean = adv.iter().sum::<f32>() / n as f32;
+        let var = adv.iter().map(|a| (a - mean) * (a - mean)).sum::<f32>() / n as f32;
+        let scale = if n > 1 && var.sqrt() > 1e-6 { var.sqrt() } else { mids.iter().map(|m| m.cost.abs()).fold(1.0, f32::max) };
+        adv.iter_mut().for_each(|a| *a /= scale);
+        for m in mids {
+            let d = self.cfg.baseline_decay;
+            let b = &mut self.book.baselines[m.layer];
+            *b = Some(b.map_or(m.cost, |b| d * b + (1.0 - d) * m.cost));
+        }
+        let mut x = std::mem::take(&mut self.feats);
+        x.clear();
+        let mut mid = Vec::with_capacity(n * gd);
+        let mut sample = Vec::with_capacity(n * gd);
+        for m in mids {
+            self.features(&m.a, &m.b, &m.ctx, &mut x);
+            for i in 0..gd {
+                mid.push(0.5 * (self.norm(i, m.a[i]) + self.norm(i, m.b[i])));
+                sample.push(self.norm(i, m.sample[i]));
+            }
+        }
+        let mut loss_v = 0.0;
+        for _ in 0..self.cfg.policy_steps {
+            let g = &mut self.graph;
+            g.clear();
+            let xin = g.constant(&x, n, x.len() / n);
+            let off = self.pi_net.forward(g, &self.pi, xin);
+            let midv = g.constant(&mid, n, gd);
+            let mean = g.add(midv, off);
+            let ls = g.param(&self.pi, self.log_std);
+            let ls = g.clamp(ls, self.cfg.min_log_std, self.cfg.max_log_std);
+            let s = g.constant(&sample, n, gd);
+            let logp = g.gaussian_log_prob(s, mean, ls);
+            let a = g.constant(&adv, n, 1);
+            let w = g.mul(a, logp);
+            let loss = g.mean_all(w);
+            loss_v = g.scalar(loss);
+            check("policy loss", loss_v, self.book.policy_updates)?;
+            self.pi.zero_grad();
+            g.backward(loss, &mut self.pi);
+            self.pi.clip_grad_norm(self.cfg.max_grad_norm);
+            self.pi_opt.step(&mut self.pi);
+            self.book.policy_updates += 1;
+        }
+        self.feats = x;
+        stats.set("policy_loss", loss_v as f64);
+        stats.set("log_std", self.mean_log_std() as f64);
+        for (k, b) in self.book.baselines.iter().enumerate() {
+            if let Some(b) = b {
+                stats.set(&format!("baseline_l{k}"), *b as f64);
+            }
+        }
+        Ok(())
+    }
+
+    fn train_cost(&mut self, segs: &[SegmentRecord], rng: &mut Rng, stats: &mut Stats) -> Result<(), TrainError> {
+        let n = self.cfg.cost_batch.min(segs.len()).max(1);
+        let mut loss_v = 0.0;
+        for _ in 0..self.cfg.cost_steps {
+            let mut x = std::mem::take(&mut self.feats);
+            x.clear();
+            let mut y = Vec::with_capacity(n);
+            for _ in 0..n {
+                let s = &segs[rng.random_range(0..segs.len())];
+                self.features(&s.start, &s.end, &s.ctx, &mut x);
+                y.push(s.cost.max(0.0).ln_1p());
+            }
+            let g = &mut self.graph;
+            g.clear();
+            let xin = g.constant(&x, n, x.len() / n);
+            let pred = self.cost_net.forward(g, &self.cost, xin);
+            let t = g.constant(&y, n, 1);
+            let loss = g.mse_loss(pred, t);
+            loss_v = g.scalar(loss);
+            check("cost-model loss", loss_v, self.book.cost_updates)?;
+            self.cost.zero_grad();
+            g.backward(loss, &mut self.cost);
+            self.cost.clip_grad_norm(self.cfg.max_grad_norm);
+            self.cost_opt.step(&mut self.cost);
+            self.book.cost_updates += 1;
+            self.feats = x;
+        }
+        stats.set("cost_loss", loss_v as f64);
+        Ok(())
+    }
+}
+
+impl Planner for PathPlanner {
+    fn propose(&mut self, a: &[f32], b: &[f32], ctx: &[f32], mode: ActMode, rng: &mut Rng, out: &mut [f32]) {
+        let gd = self.gd();
+        let mut x = std::mem::take(&mut self.feats);
+        x.clear();
+        self.features(a, b, ctx, &mut x);
+        let g = &mut self.graph;
+        g.clear();
+        let xin = g.constant(&x, 1, x.len());
+        let off = self.pi_net.forward(g, &self.pi, xin);
+        let off = g.value(off).to_vec();
+        let ls = self.clamped_log_std();
+        for i in 0..gd {
+            let mean = 0.5 * (self.norm(i, a[i]) + self.norm(i, b[i])) + off[i];
+            let z = match mode {
+                ActMode::Explore => rng.sample::<f32, _>(StandardNormal) * ls[i].exp(),
+                ActMode::Deterministic => 0.0,
+            };
+            out[i] = self.denorm(i, mean + z);
+        }
+        self.feats = x;
+    }
+
+    fn segment_cost(&self, a: &[f32], b: &[f32], ctx: &[f32]) -> f32 {
+        if !self.cost_model_active() {
+            return eatc_core::euclidean(a, b) * self.steps_per_unit;
+        }
+        let mut x = Vec::with_capacity(2 * self.gd() + self.ctx_dim);
+        self.features(a, b, ctx, &mut x);
+        let mut g = self.query.borrow_mut();
+        g.clear();
+        let xin = g.constant(&x, 1, x.len());
+        let pred = self.cost_net.forward(&mut g, &self.cost, xin);
+        g.scalar(pred).clamp(0.0, 30.0).exp_m1()
+    }
+
+    fn train(&mut self, midpoints: &[MidpointSample], segments: &[SegmentRecord], rng: &mut Rng) -> Result<Stats, TrainError> {
+        let mut stats = Stats::default();
+        if !midpoints.is_empty() {
+            self.train_policy(midpoints, &mut stats)?;
+        }
+        if segments.len() >= self.cfg.cost_min_data {
+            self.train_cost(segments, rng, &mut stats)?;
+        }
+        Ok(stats)
+    }
+}
+
+/// The NaN/inf guard: a non-finite loss stops training with an error naming
+/// the loss and the update.
+fn check(what: &str, v: f32, step: u64) -> Result<(), TrainError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(TrainError { component: "planner".into(), message: format!("{what} is {v} at update {step}") })
+    }
+}
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> PersistError {
+    PersistError::Format { path: path.display().to_string(), message: e.to_string() }
+}
+
+impl Persist for PathPlanner {
+    fn save(&self, dir: &Path) -> Result<(), PersistError> {
+        let f = |n: &str| dir.join(n);
+        self.pi.save(f("policy.safetensors")).map_err(|e| io_err(&f("policy.safetensors"), e))?;
+        self.cost.save(f("cost.safetensors")).map_err(|e| io_err(&f("cost.safetensors"), e))?;
+        self.pi_opt.save_state(f("policy_adam.safetensors")).map_err(|e| io_err(&f("policy_adam.safetensors"), e))?;
+        self.cost_opt.save_state(f("cost_adam.safetensors")).map_err(|e| io_err(&f("cost_adam.safetensors"), e))?;
+        let text = serde_json::to_string(&self.book).map_err(|e| io_err(&f("planner.json"), e))?;
+        std::fs::write(f("planner.json"), text).map_err(|source| PersistError::Io { path: f("planner.json").display().to_string(), source })
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), PersistError> {
+        let f = |n: &str| dir.join(n);
+        let text = std::fs::read_to_string(f("planner.json"))
+            .map_err(|source| PersistError::Io { path: f("planner.json").display().to_string(), source })?;
+        let book: Bookkeeping = serde_json::from_str(&text).map_err(|e| io_err(&f("planner.json"), e))?;
+        // load into copies first so that a corrupt file changes nothing
+        let (mut pi, mut cost) = (self.pi.clone_values(), self.cost.clone_values());
+        let (mut pi_opt, mut cost_opt) = (self.pi_opt.clone(), self.cost_opt.clone());
+        pi.load(f("policy.safetensors")).map_err(|e| io_err(&f("policy.safetensors"), e))?;
+        cost.load(f("cost.safetensors")).map_err(|e| io_err(&f("cost.safetensors"), e))?;
+        pi_opt.load_state(f("policy_adam.safetensors")).map_err(|e| io_err(&f("policy_adam.safetensors"), e))?;
+        cost_opt.load_state(f("cost_adam.safetensors")).map_err(|e| io_err(&f("cost_adam.safetensors"), e))?;
+        self.pi = pi;
+        self.cost = cost;
+        self.pi_opt = pi_opt;
+        self.cost_opt = cost_opt;
+        self.book = book;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn planner(seed: u64) -> (PathPlanner, Rng) {
+        let mut rng = eatc_core::rng_from_seed(seed);
+        let p = PathPlanner::new(PlannerConfig { lr: 3e-3, ..Default::default() }, &Space::uniform_box(2, 0.0, 1.0), 1, 0.05, &mut rng).unwrap();
+        (p, rng)
+    }
+
+    /// REINFORCE lowers the expected cost: with cost = distance of the midpoint
+    /// from a fixed point (0.8, 0.2), the mean proposal moves toward it.
+    #[test]
+    fn policy_gradient_lowers_the_cost() {
+        let (mut p, mut rng) = planner(1);
+        let (a, b, ctx) = ([0.2f32, 0.2], [0.8f32, 0.8], [0.0f32]);
+        let target = [0.8f32, 0.2];
+        let cost = |g: &[f32]| 100.0 * eatc_core::euclidean(g, &target);
+        let mut det = [0.0; 2];
+        p.propose(&a, &b, &ctx, ActMode::Deterministic, &mut rng, &mut det);
+        let before = cost(&det);
+        for _ in 0..300 {
+            let mut mids = Vec::new();
+            for _ in 0..16 {
+                let mut g = [0.0; 2];
+                p.propose(&a, &b, &ctx, ActMode::Explore, &mut rng, &mut g);
+                mids.push(MidpointSample { a: a.to_vec(), b: b.to_vec(), ctx: ctx.to_vec(), sample: g.to_vec(), layer: 1, cost: cost(&g) });
+            }
+            p.train(&mids, &[], &mut rng).unwrap();
+        }
+        p.propose(&a, &b, &ctx, ActMode::Deterministic, &mut rng, &mut det);
+        let after = cost(&det);
+        assert!(after < 0.5 * before, "cost {before} -> {after} (mean {det:?})");
+    }
+
+    #[test]
+    fn cost_model_fits_segment_costs() {
+        let (mut p, mut rng) = planner(2);
+        // the true cost is 50 × |Δx| + 5 (a horizontal wall of sorts)
+        let mut segs = Vec::new();
+        for _ in 0..512 {
+            let s = [rng.random::<f32>(), rng.random::<f32>()];
+            let e = [rng.random::<f32>(), rng.random::<f32>()];
+            segs.push(SegmentRecord { start: s.to_vec(), end: e.to_vec(), ctx: vec![0.0], cost: 50.0 * (s[0] - e[0]).abs() + 5.0, success: true, layer: 1 });
+        }
+        assert!((p.segment_cost(&[0.0, 0.0], &[0.0, 0.5], &[0.0]) - 10.0).abs() < 1e-4, "Euclidean prior first");
+        for _ in 0..400 {
+            p.train(&[], &segs, &mut rng).unwrap();
+        }
+        let near = p.segment_cost(&[0.1, 0.1], &[0.1, 0.9], &[0.0]);
+        let far = p.segment_cost(&[0.1, 0.5], &[0.9, 0.5], &[0.0]);
+        assert!((near - 5.0).abs() < 3.0, "vertical segment ~5 steps, got {near}");
+        assert!((far - 45.0).abs() < 12.0, "horizontal segment ~45 steps, got {far}");
+    }
+
+    #[test]
+    fn checkpoint_round_trip_gives_identical_proposals() {
+        let (mut p, mut rng) = planner(3);
+        let mids = vec![MidpointSample { a: vec![0.1, 0.1], b: vec![0.9, 0.9], ctx: vec![0.0], sample: vec![0.3, 0.6], layer: 1, cost: 12.0 }];
+        p.train(&mids, &[], &mut rng).unwrap();
+        let dir = std::env::temp_dir().join(format!("eatc-planner-ckpt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        p.save(&dir).unwrap();
+        let (mut q, _) = planner(99);
+        q.load(&dir).unwrap();
+        let (mut r1, mut r2) = (eatc_core::rng_from_seed(5), eatc_core::rng_from_seed(5));
+        let (mut g1, mut g2) = ([0.0; 2], [0.0; 2]);
+        p.train(&mids, &[], &mut r1).unwrap();
+        q.train(&mids, &[], &mut r2).unwrap();
+        p.propose(&[0.2, 0.3], &[0.7, 0.1], &[0.0], ActMode::Explore, &mut r1, &mut g1);
+        q.propose(&[0.2, 0.3], &[0.7, 0.1], &[0.0], ActMode::Explore, &mut r2, &mut g2);
+        assert_eq!(g1, g2);
+        // a truncated file is an error naming it, and changes nothing
+        let f = dir.join("policy.safetensors");
+        let bytes = std::fs::read(&f).unwrap();
+        std::fs::write(&f, &bytes[..bytes.len() / 2]).unwrap();
+        let err = q.load(&dir).unwrap_err().to_string();
+        assert!(err.contains("policy.safetensors"), "{err}");
+        let mut g3 = [0.0; 2];
+        q.propose(&[0.2, 0.3], &[0.7, 0.1], &[0.0], ActMode::Deterministic, &mut r2, &mut g3);
+        assert!(g3.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn rejects_unbounded_goal_spaces() {
+        let mut rng = eatc_core::rng_from_seed(0);
+        let e = PathPlanner::new(PlannerConfig::default(), &Space::unbounded(2), 0, 0.1, &mut rng).unwrap_err();
+        assert!(matches!(e, PlannerError::GoalSpace(_)));
+    }
+}
