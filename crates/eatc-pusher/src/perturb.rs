@@ -1,0 +1,150 @@
+//! The environment generator's interface ([`Perturbable`]) and whole-θ access
+//! for ALP-GMM/POET-style generators ([`EnvParams`]).
+//!
+//! b_t ∈ [−1, 1]^{3×4}: row j is (Δx, Δy, Δw, Δh) of the j-th obstacle nearest
+//! the base (nearest first, the order of the generator's observation; with
+//! fewer than 3 obstacles the extra rows are ignored, so EG moves 0–3
+//! obstacles). Each component is scaled by Table 3's mutation step, clipped per
+//! paper Eq. 5 to `±β·max(|min|, |max|)` of its Table 3 range (the paper's
+//! `[β·x_min, β·x_max]` made symmetric so that sizes can shrink as well as grow),
+//! then θ is clipped into Table 3's `[min, max]`. The change is rejected and
+//! reverted when a moved obstacle would overlap the robot (base or arm), the
+//! object or the goal disc, or when the feasibility check fails; rejections are
+//! counted in [`PusherEnv::perturbation_stats`].
+
+use crate::geometry::{point_box_distance, table3, Theta};
+use crate::observation::{
+    nearest_obstacles, write_perturbation_obs, NEAREST, PERTURBATION_OBS_DIM,
+};
+use crate::suite::{robot_clear_of_box, CLEARANCE};
+use crate::world::{BASE_RADIUS, OBJECT_RADIUS};
+use crate::PusherEnv;
+use eatc_core::{EnvParams, Perturbable, Perturbation, Space};
+
+impl PusherEnv {
+    /// Whether obstacle `t` keeps clear of the robot, the object and the goal.
+    fn obstacle_clear(&self, t: &Theta) -> bool {
+        let k = &self.ep.kin;
+        robot_clear_of_box(k.base, &k.q, t)
+            && point_box_distance(k.object, t) >= OBJECT_RADIUS + CLEARANCE
+            && point_box_distance(self.ep.task.goal, t) >= OBJECT_RADIUS + CLEARANCE
+    }
+
+    /// Check a candidate θ (where `changed[i]` marks moved obstacles); apply it
+    /// to the live world if valid.
+    fn try_apply(&mut self, candidate: &[Theta], changed: &[bool]) -> Perturbation {
+        let clear = candidate
+            .iter()
+            .zip(changed)
+            .all(|(t, &c)| !c || self.obstacle_clear(t));
+        let k = self.ep.kin;
+        let ok = clear
+            && self
+                .grid
+                .feasible(candidate, BASE_RADIUS, k.base, k.object, self.ep.task.goal);
+        if !ok {
+            self.stats.reverted += 1;
+            tracing::trace!(
+                reverted = self.stats.reverted,
+                "pusher: infeasible perturbation reverted"
+            );
+            return Perturbation::RevertedInfeasible;
+        }
+        for (i, t) in candidate.iter().enumerate() {
+            if changed[i] {
+                self.ep.theta[i] = *t;
+                self.world.set_obstacle(i, t);
+            }
+        }
+        self.stats.accepted += 1;
+        Perturbation::Accepted
+    }
+}
+
+/// Eq. 5 bound of component `k`.
+fn eq5_bound(beta: f32, k: usize) -> f32 {
+    beta * table3::MIN[k].abs().max(table3::MAX[k].abs())
+}
+
+impl Perturbable for PusherEnv {
+    fn perturbation_space(&self) -> &Space {
+        &self.perturbation_space
+    }
+
+    fn perturbation_obs(&self, out: &mut [f32]) {
+        write_perturbation_obs(
+            &self.ep.kin,
+            self.ep.task.goal,
+            self.ep.phase,
+            &self.ep.theta,
+            out,
+        );
+    }
+
+    fn perturbation_obs_dim(&self) -> usize {
+        PERTURBATION_OBS_DIM
+    }
+
+    fn perturb(&mut self, b: &[f32]) -> Perturbation {
+        assert_eq!(
+            b.len(),
+            4 * NEAREST,
+            "pusher perturbation has {} dims",
+            4 * NEAREST
+        );
+        let mut candidate = self.ep.theta.clone();
+        let mut changed = vec![false; candidate.len()];
+        for (j, &i) in nearest_obstacles(self.ep.kin.base, &self.ep.theta)
+            .iter()
+            .enumerate()
+        {
+            if i == usize::MAX {
+                continue;
+            }
+            for k in 0..4 {
+                let bj = b[4 * j + k];
+                let bj = if bj.is_nan() {
+                    0.0
+                } else {
+                    bj.clamp(-1.0, 1.0)
+                };
+                let bound = eq5_bound(self.config.eg_beta, k);
+                let delta = (bj * table3::STEP[k]).clamp(-bound, bound);
+                let v = (candidate[i][k] + delta).clamp(table3::MIN[k], table3::MAX[k]);
+                if v != candidate[i][k] {
+                    changed[i] = true;
+                }
+                candidate[i][k] = v;
+            }
+        }
+        self.try_apply(&candidate, &changed)
+    }
+}
+
+impl EnvParams for PusherEnv {
+    fn param_space(&self) -> &Space {
+        &self.param_space
+    }
+
+    fn params(&self, out: &mut [f32]) {
+        for (o, t) in out.chunks_exact_mut(4).zip(&self.ep.theta) {
+            o.copy_from_slice(t);
+        }
+    }
+
+    fn set_params(&mut self, theta: &[f32]) -> Perturbation {
+        assert_eq!(theta.len(), self.param_space.flat_dim(), "pusher θ length");
+        let mut flat = theta.to_vec();
+        self.param_space.clip(&mut flat);
+        let candidate: Vec<Theta> = flat
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect();
+        let changed: Vec<bool> = candidate
+            .iter()
+            .zip(&self.ep.theta)
+            .map(|(a, b)| a != b)
+            .collect();
+        self.try_apply(&candidate, &changed)
+    }
+}

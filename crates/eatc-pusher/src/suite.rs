@@ -1,0 +1,269 @@
+//! The seeded task suite: obstacle layouts per environment and tasks
+//! (robot start, object, goal) per layout, exactly as SPEC §4.2.
+//!
+//! Layouts: θ_i drawn uniformly from Table 3's initial range (obstacles may
+//! overlap each other). Tasks: goal x, y ~ U(−0.35, −0.2), object x, y ~
+//! U(−0.15, 0.1), robot x, y ~ U(−0.05, 0.3), resampled until nothing overlaps
+//! (base, stretched-out arm, object and the goal disc are clear of obstacles,
+//! walls and each other), neither phase is already complete, and the
+//! feasibility check passes. Training and held-out-task splits share the
+//! training layouts; every (split, env, task) has its own RNG stream.
+
+use crate::feasibility::OccupancyGrid;
+use crate::geometry::{
+    dist, point_box_distance, segment_box_distance, table3, wall_clearance, Theta,
+};
+use crate::world::{
+    arm_chain, BASE_RADIUS, LINK_LENGTH, LINK_RADIUS, N_JOINTS, OBJECT_RADIUS, START_JOINTS,
+};
+use crate::PusherError;
+use eatc_core::{rng_from_seed, Rng, Split};
+use rand::Rng as _;
+use serde::{Deserialize, Serialize};
+
+/// Clearance kept between things that must not overlap (m).
+pub const CLEARANCE: f32 = 0.002;
+const LAYOUT_ATTEMPTS: usize = 1000;
+const TASK_ATTEMPTS: usize = 10_000;
+const PROBE_ATTEMPTS: usize = 200;
+
+/// One task: where the robot's base starts, where the object lies, the goal.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Task {
+    /// Base start position.
+    pub robot: [f32; 2],
+    /// Object start position.
+    pub object: [f32; 2],
+    /// Goal position of the object.
+    pub goal: [f32; 2],
+}
+
+fn mix(mut z: u64) -> u64 {
+    // splitmix64 finaliser
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+fn stream(seed: u64, tag: u64, a: u64, b: u64) -> Rng {
+    rng_from_seed(mix(
+        mix(mix(seed ^ mix(tag)) ^ a) ^ b.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    ))
+}
+
+fn split_tag(split: Split) -> u64 {
+    match split {
+        Split::Train => 1,
+        Split::HeldOutEnv => 2,
+        Split::HeldOutTask => 3,
+    }
+}
+
+/// Does a robot at `p` with joints `q` keep clear of `t` (by `CLEARANCE`)?
+pub fn robot_clear_of_box(p: [f32; 2], q: &[f32; N_JOINTS], t: &Theta) -> bool {
+    if point_box_distance(p, t) < BASE_RADIUS + CLEARANCE {
+        return false;
+    }
+    let (angles, origins, _) = arm_chain(p, q);
+    (0..N_JOINTS).all(|i| {
+        let a = origins[i];
+        let b = [
+            a[0] + LINK_LENGTH * angles[i].cos(),
+            a[1] + LINK_LENGTH * angles[i].sin(),
+        ];
+        segment_box_distance(a, b, t) >= LINK_RADIUS + CLEARANCE
+    })
+}
+
+fn uniform2(rng: &mut Rng, lo: f32, hi: f32) -> [f32; 2] {
+    [rng.random_range(lo..hi), rng.random_range(lo..hi)]
+}
+
+/// Draw one obstacle layout from Table 3's initial range.
+pub fn draw_layout(rng: &mut Rng, n: usize) -> Vec<Theta> {
+    (0..n)
+        .map(|_| {
+            let mut t = [0.0; 4];
+            for k in 0..4 {
+                t[k] = rng.random_range(table3::INIT_LOW[k]..table3::INIT_HIGH[k]);
+            }
+            t
+        })
+        .collect()
+}
+
+/// Try up to `attempts` times to draw a valid task on `obstacles`.
+pub fn draw_task(
+    rng: &mut Rng,
+    obstacles: &[Theta],
+    tolerance: f32,
+    grid: &mut OccupancyGrid,
+    attempts: usize,
+) -> Option<Task> {
+    for _ in 0..attempts {
+        let goal = uniform2(rng, -0.35, -0.2);
+        let object = uniform2(rng, -0.15, 0.1);
+        let robot = uniform2(rng, -0.05, 0.3);
+        let (angles, origins, ee) = arm_chain(robot, &START_JOINTS);
+        let arm_ok = (0..N_JOINTS).all(|i| {
+            let a = origins[i];
+            let b = [
+                a[0] + LINK_LENGTH * angles[i].cos(),
+                a[1] + LINK_LENGTH * angles[i].sin(),
+            ];
+            crate::geometry::point_segment_distance(object, a, b)
+                >= OBJECT_RADIUS + LINK_RADIUS + CLEARANCE
+                && wall_clearance(b, LINK_RADIUS + CLEARANCE) >= 0.0
+        });
+        let ok = arm_ok
+            && dist(robot, object) >= BASE_RADIUS + OBJECT_RADIUS + CLEARANCE
+            && dist(ee, object) > tolerance
+            && dist(object, goal) > tolerance
+            && wall_clearance(robot, BASE_RADIUS + CLEARANCE) >= 0.0
+            && obstacles.iter().all(|t| {
+                robot_clear_of_box(robot, &START_JOINTS, t)
+                    && point_box_distance(object, t) >= OBJECT_RADIUS + CLEARANCE
+                    && point_box_distance(goal, t) >= OBJECT_RADIUS + CLEARANCE
+            });
+        if ok && grid.feasible(obstacles, BASE_RADIUS, robot, object, goal) {
+            return Some(Task {
+                robot,
+                object,
+                goal,
+            });
+        }
+    }
+    None
+}
+
+/// All layouts and tasks of a suite.
+#[derive(Debug, Clone)]
+pub struct Suite {
+    /// Training layouts (shared by [`Split::Train`] and [`Split::HeldOutTask`]).
+    pub train_layouts: Vec<Vec<Theta>>,
+    /// Held-out layouts.
+    pub test_layouts: Vec<Vec<Theta>>,
+    /// Tasks per split, indexed `[env][task]`.
+    pub train_tasks: Vec<Vec<Task>>,
+    /// Held-out environment tasks.
+    pub test_tasks: Vec<Vec<Task>>,
+    /// New tasks on the training layouts.
+    pub heldout_tasks: Vec<Vec<Task>>,
+}
+
+fn layouts(
+    seed: u64,
+    split: Split,
+    envs: usize,
+    n: usize,
+    tolerance: f32,
+    grid: &mut OccupancyGrid,
+) -> Result<Vec<Vec<Theta>>, PusherError> {
+    (0..envs)
+        .map(|e| {
+            for attempt in 0..LAYOUT_ATTEMPTS {
+                let mut rng = stream(seed, 100 + split_tag(split), e as u64, attempt as u64);
+                let layout = draw_layout(&mut rng, n);
+                // a layout is kept if a probe task can be drawn on it quickly
+                if draw_task(&mut rng, &layout, tolerance, grid, PROBE_ATTEMPTS).is_some() {
+                    return Ok(layout);
+                }
+            }
+            Err(PusherError::SamplingFailed {
+                what: "layout",
+                split: format!("{split:?}"),
+                env: e,
+                attempts: LAYOUT_ATTEMPTS,
+            })
+        })
+        .collect()
+}
+
+fn tasks(
+    seed: u64,
+    split: Split,
+    layouts: &[Vec<Theta>],
+    per_env: usize,
+    tolerance: f32,
+    grid: &mut OccupancyGrid,
+) -> Result<Vec<Vec<Task>>, PusherError> {
+    layouts
+        .iter()
+        .enumerate()
+        .map(|(e, layout)| {
+            (0..per_env)
+                .map(|k| {
+                    let mut rng = stream(seed, split_tag(split), e as u64, k as u64);
+                    draw_task(&mut rng, layout, tolerance, grid, TASK_ATTEMPTS).ok_or_else(|| {
+                        PusherError::SamplingFailed {
+                            what: "task",
+                            split: format!("{split:?}"),
+                            env: e,
+                            attempts: TASK_ATTEMPTS,
+                        }
+                    })
+                })
+                .collect()
+        })
+        .collect()
+}
+
+impl Suite {
+    /// Generate the whole suite of `config` (deterministic in the seed).
+    pub fn generate(config: &crate::PusherConfig) -> Result<Self, PusherError> {
+        let mut grid = OccupancyGrid::new(config.grid_cell);
+        let (s, n, tol) = (config.seed, config.n_obstacles, config.goal_tolerance);
+        let train_layouts = layouts(s, Split::Train, config.train_envs, n, tol, &mut grid)?;
+        let test_layouts = layouts(s, Split::HeldOutEnv, config.test_envs, n, tol, &mut grid)?;
+        let train_tasks = tasks(
+            s,
+            Split::Train,
+            &train_layouts,
+            config.tasks_per_train_env,
+            tol,
+            &mut grid,
+        )?;
+        let test_tasks = tasks(
+            s,
+            Split::HeldOutEnv,
+            &test_layouts,
+            config.tasks_per_test_env,
+            tol,
+            &mut grid,
+        )?;
+        let heldout_tasks = tasks(
+            s,
+            Split::HeldOutTask,
+            &train_layouts,
+            config.heldout_tasks_per_train_env,
+            tol,
+            &mut grid,
+        )?;
+        Ok(Suite {
+            train_layouts,
+            test_layouts,
+            train_tasks,
+            test_tasks,
+            heldout_tasks,
+        })
+    }
+
+    /// Layout and task of `task` (which must lie in the suite).
+    pub fn get(&self, task: eatc_core::TaskRef) -> (&[Theta], Task) {
+        match task.split {
+            Split::Train => (
+                &self.train_layouts[task.env],
+                self.train_tasks[task.env][task.task],
+            ),
+            Split::HeldOutEnv => (
+                &self.test_layouts[task.env],
+                self.test_tasks[task.env][task.task],
+            ),
+            Split::HeldOutTask => (
+                &self.train_layouts[task.env],
+                self.heldout_tasks[task.env][task.task],
+            ),
+        }
+    }
+}

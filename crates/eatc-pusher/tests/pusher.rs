@@ -1,0 +1,628 @@
+//! Integration tests of the pusher: conformance, physics sanity, determinism,
+//! save/restore, solvability, the generator interface, rewards, config, render.
+
+use eatc_core::conformance::{check_env, check_perturbable, check_restore, CheckConfig};
+use eatc_core::{
+    rng_from_seed, Env, EnvParams, GoalEnv, Overlay, Perturbable, Perturbation, Render, Restore,
+    Shape, Split, TaskRef,
+};
+use eatc_pusher::feasibility::OccupancyGrid;
+use eatc_pusher::geometry::{point_box_distance, table3, wall_clearance, HALF_MAP};
+use eatc_pusher::{
+    arm_clearance, PusherConfig, PusherEnv, PusherError, ScriptedPusher, BASE_RADIUS, GOAL_REWARD,
+    OBJECT_RADIUS,
+};
+
+fn small(seed: u64) -> PusherConfig {
+    PusherConfig {
+        seed,
+        train_envs: 4,
+        tasks_per_train_env: 6,
+        test_envs: 3,
+        heldout_tasks_per_train_env: 2,
+        ..PusherConfig::default()
+    }
+}
+
+fn task(env: usize, task: usize) -> TaskRef {
+    TaskRef {
+        split: Split::Train,
+        env,
+        task,
+    }
+}
+
+/// Random actions on `tasks`, calling `check` after every step.
+fn random_steps(
+    env: &mut PusherEnv,
+    tasks: &[TaskRef],
+    steps: usize,
+    seed: u64,
+    mut check: impl FnMut(&PusherEnv),
+) {
+    let spec = env.spec().clone();
+    let mut rng = rng_from_seed(seed);
+    let mut obs = vec![0.0; spec.observation.flat_dim()];
+    let mut act = vec![0.0; spec.action.flat_dim()];
+    for &t in tasks {
+        env.reset(t, &mut rng, &mut obs);
+        for _ in 0..steps {
+            spec.action.sample(&mut rng, &mut act);
+            let out = env.step(&act, &mut rng, &mut obs);
+            check(env);
+            if out.terminated || out.truncated {
+                break;
+            }
+        }
+    }
+}
+
+#[test]
+fn conformance_suite_passes() {
+    let mut env = PusherEnv::new(small(3)).unwrap();
+    let cfg = CheckConfig::default();
+    check_env(&mut env, &cfg).unwrap();
+    check_restore(&mut env, &cfg).unwrap();
+    check_perturbable(&mut env, &cfg).unwrap();
+}
+
+#[test]
+fn conformance_runs_into_the_horizon() {
+    // a short horizon so the truncation contract is exercised
+    let mut env = PusherEnv::new(PusherConfig {
+        horizon: 60,
+        subtask_budget: 20,
+        ..small(4)
+    })
+    .unwrap();
+    check_env(
+        &mut env,
+        &CheckConfig {
+            tasks: 2,
+            steps: 100,
+            seed: 1,
+        },
+    )
+    .unwrap();
+}
+
+#[test]
+fn zero_actions_nothing_drifts() {
+    let mut env = PusherEnv::new(small(5)).unwrap();
+    let mut rng = rng_from_seed(0);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    env.reset(task(1, 2), &mut rng, &mut obs);
+    let before = env.robot_state();
+    for _ in 0..300 {
+        let out = env.step(&[0.0; 6], &mut rng, &mut obs);
+        assert!(!out.terminated);
+    }
+    let after = env.robot_state();
+    for (a, b) in [
+        (before.base, after.base),
+        (before.object, after.object),
+        (before.ee, after.ee),
+    ] {
+        assert!(
+            (a[0] - b[0]).abs() < 1e-5 && (a[1] - b[1]).abs() < 1e-5,
+            "{a:?} drifted to {b:?}"
+        );
+    }
+    assert_eq!(before.joints, after.joints);
+}
+
+#[test]
+fn object_does_not_penetrate_obstacles_and_base_stays_in_the_map() {
+    let mut env = PusherEnv::new(small(6)).unwrap();
+    let tasks: Vec<TaskRef> = (0..4)
+        .flat_map(|e| (0..2).map(move |t| task(e, t)))
+        .collect();
+    let mut worst_obj = f32::INFINITY;
+    let mut worst_base = f32::INFINITY;
+    let mut worst_arm = f32::INFINITY;
+    random_steps(&mut env, &tasks, 400, 11, |env| {
+        let s = env.robot_state();
+        for t in env.obstacles() {
+            worst_obj = worst_obj.min(point_box_distance(s.object, t) - OBJECT_RADIUS);
+            worst_base = worst_base.min(point_box_distance(s.base, t) - BASE_RADIUS);
+        }
+        worst_obj = worst_obj.min(wall_clearance(s.object, OBJECT_RADIUS));
+        worst_arm = worst_arm.min(arm_clearance(s.base, &s.joints, env.obstacles()));
+        worst_base = worst_base.min(wall_clearance(s.base, BASE_RADIUS));
+        assert!(
+            s.ee[0].abs() <= HALF_MAP && s.ee[1].abs() <= HALF_MAP,
+            "end effector left the map: {:?}",
+            s.ee
+        );
+    });
+    assert!(
+        worst_obj > -0.003,
+        "object penetrated an obstacle or wall by {}",
+        -worst_obj
+    );
+    assert!(
+        worst_base > -0.003,
+        "base penetrated an obstacle or wall by {}",
+        -worst_base
+    );
+}
+
+#[test]
+fn pushing_the_object_into_an_obstacle_or_a_wall_keeps_it_out() {
+    // the scripted pusher ignores obstacles: put a box between object and goal and
+    // let it shove the object against the box, then against the walls
+    let mut env = PusherEnv::new(PusherConfig {
+        n_obstacles: 1,
+        tasks_per_train_env: 12,
+        ..small(7)
+    })
+    .unwrap();
+    let mut rng = rng_from_seed(0);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    let mut act = [0.0; 6];
+    let mut ctl = ScriptedPusher::new();
+    let (mut contacts, mut worst) = (0, f32::INFINITY);
+    for k in 0..12 {
+        env.reset(task(0, k), &mut rng, &mut obs);
+        let t = env.task();
+        let mid = [
+            0.5 * (t.object[0] + t.goal[0]),
+            0.5 * (t.object[1] + t.goal[1]),
+        ];
+        if env.set_params(&[mid[0], mid[1], 0.06, 0.06]) != Perturbation::Accepted {
+            continue;
+        }
+        ctl.reset();
+        let mut closest = f32::INFINITY;
+        for _ in 0..400 {
+            ctl.act(&env, &mut act);
+            env.step(&act, &mut rng, &mut obs);
+            let s = env.robot_state();
+            let c = (point_box_distance(s.object, &env.obstacles()[0]) - OBJECT_RADIUS)
+                .min(wall_clearance(s.object, OBJECT_RADIUS));
+            closest = closest.min(c);
+        }
+        contacts += usize::from(closest < 0.002);
+        worst = worst.min(closest);
+    }
+    assert!(
+        contacts >= 3,
+        "the object was pushed against the box in only {contacts} tasks"
+    );
+    assert!(worst > -0.003, "object penetrated the box by {}", -worst);
+}
+
+#[test]
+fn same_seed_and_actions_give_identical_trajectories() {
+    let mut a = PusherEnv::new(small(8)).unwrap();
+    let mut b = PusherEnv::new(small(8)).unwrap();
+    let run = |env: &mut PusherEnv| {
+        let mut trace = Vec::new();
+        random_steps(env, &[task(2, 3), task(0, 1)], 150, 21, |env| {
+            let s = env.robot_state();
+            trace.extend_from_slice(&[
+                s.base[0],
+                s.base[1],
+                s.object[0],
+                s.object[1],
+                s.ee[0],
+                s.ee[1],
+            ]);
+        });
+        trace
+    };
+    let (ta, tb) = (run(&mut a), run(&mut b));
+    assert!(!ta.is_empty());
+    assert_eq!(ta, tb);
+    // and the suite is a function of the seed
+    let c = PusherEnv::new(small(9)).unwrap();
+    assert_eq!(a.layout(task(1, 0)), b.layout(task(1, 0)));
+    assert_ne!(a.layout(task(1, 0)), c.layout(task(1, 0)));
+    assert_ne!(a.suite_task(task(1, 0)), a.suite_task(task(1, 1)));
+    let held = TaskRef {
+        split: Split::HeldOutTask,
+        env: 1,
+        task: 0,
+    };
+    assert_eq!(
+        a.layout(held),
+        a.layout(task(1, 0)),
+        "held-out tasks use the training layouts"
+    );
+    assert_ne!(a.suite_task(held), a.suite_task(task(1, 0)));
+}
+
+#[test]
+fn save_restore_reproduces_a_trajectory_with_perturbations() {
+    let mut env = PusherEnv::new(small(10)).unwrap();
+    let spec = env.spec().clone();
+    let mut rng = rng_from_seed(5);
+    let mut obs = vec![0.0; spec.observation.flat_dim()];
+    let mut act = vec![0.0; 6];
+    env.reset(task(3, 4), &mut rng, &mut obs);
+    for _ in 0..50 {
+        spec.action.sample(&mut rng, &mut act);
+        env.step(&act, &mut rng, &mut obs);
+    }
+    let saved = env.save_state();
+    let saved_rng = rng.clone();
+    let mut run = |env: &mut PusherEnv, mut rng: eatc_core::Rng| {
+        let mut trace = Vec::new();
+        let mut b = vec![0.0; 12];
+        for i in 0..120 {
+            if i % 30 == 0 {
+                env.perturbation_space().clone().sample(&mut rng, &mut b);
+                trace.push(f32::from(env.perturb(&b) == Perturbation::Accepted));
+            }
+            spec.action.sample(&mut rng, &mut act);
+            let out = env.step(&act, &mut rng, &mut obs);
+            trace.extend_from_slice(&obs);
+            trace.push(out.reward);
+        }
+        trace
+    };
+    let first = run(&mut env, saved_rng.clone());
+    let theta_after = env.obstacles().to_vec();
+    env.restore_state(&saved);
+    assert_eq!(env.save_state(), saved);
+    let second = run(&mut env, saved_rng);
+    assert_eq!(first, second);
+    assert_eq!(env.obstacles(), &theta_after[..]);
+}
+
+#[test]
+fn scripted_controller_solves_obstacle_free_tasks() {
+    let tasks = 40;
+    let mut env = PusherEnv::new(PusherConfig {
+        n_obstacles: 0,
+        train_envs: 1,
+        tasks_per_train_env: tasks,
+        seed: 17,
+        ..PusherConfig::default()
+    })
+    .unwrap();
+    let spec = env.spec().clone();
+    let mut rng = rng_from_seed(0);
+    let mut obs = vec![0.0; spec.observation.flat_dim()];
+    let mut act = vec![0.0; 6];
+    let mut ctl = ScriptedPusher::new();
+    let mut solved = 0;
+    let mut steps = 0;
+    for i in 0..tasks {
+        env.reset(task(0, i), &mut rng, &mut obs);
+        ctl.reset();
+        let mut goal_rewards = 0;
+        loop {
+            ctl.act(&env, &mut act);
+            let out = env.step(&act, &mut rng, &mut obs);
+            if out.reward >= GOAL_REWARD - 1.0 {
+                goal_rewards += 1;
+            }
+            if out.success {
+                assert!(out.terminated && env.phase() == 2);
+                solved += 1;
+                steps += env.steps();
+                break;
+            }
+            if out.truncated {
+                break;
+            }
+        }
+        assert!(goal_rewards <= 1, "the goal reward is paid once");
+    }
+    assert!(
+        solved * 10 >= tasks * 8,
+        "scripted controller solved only {solved}/{tasks}"
+    );
+    let mean = steps as f32 / solved as f32;
+    assert!(
+        mean >= 200.0,
+        "tasks should be long-horizon, solved in {mean} steps on average"
+    );
+}
+
+#[test]
+fn perturbations_respect_bounds_and_feasibility() {
+    let mut env = PusherEnv::new(PusherConfig {
+        eg_beta: 0.05,
+        ..small(12)
+    })
+    .unwrap();
+    let spec = env.spec().clone();
+    let mut rng = rng_from_seed(3);
+    let mut obs = vec![0.0; spec.observation.flat_dim()];
+    let mut act = vec![0.0; 6];
+    let mut b = vec![0.0; 12];
+    let mut grid = OccupancyGrid::new(env.config().grid_cell);
+    let (mut accepted, mut reverted) = (0, 0);
+    for t in 0..6 {
+        env.reset(task(t % 4, t), &mut rng, &mut obs);
+        for _ in 0..60 {
+            let before = env.obstacles().to_vec();
+            spec.action.sample(&mut rng, &mut act);
+            env.step(&act, &mut rng, &mut obs);
+            env.perturbation_space().clone().sample(&mut rng, &mut b);
+            b.iter_mut().for_each(|v| *v *= 3.0);
+            let result = env.perturb(&b);
+            let after = env.obstacles().to_vec();
+            match result {
+                Perturbation::Accepted => accepted += 1,
+                Perturbation::RevertedInfeasible => {
+                    reverted += 1;
+                    assert_eq!(before, after);
+                }
+            }
+            let s = env.robot_state();
+            for (o, n) in before.iter().zip(&after) {
+                for k in 0..4 {
+                    assert!(
+                        n[k] >= table3::MIN[k] && n[k] <= table3::MAX[k],
+                        "θ out of Table 3 bounds: {n:?}"
+                    );
+                    // Eq. 5: |Δ| ≤ min(step, β·max(|min|,|max|)), here β binds for w, h
+                    let bound =
+                        table3::STEP[k].min(0.05 * table3::MIN[k].abs().max(table3::MAX[k].abs()));
+                    assert!(
+                        (n[k] - o[k]).abs() <= bound + 1e-6,
+                        "Δθ_{k} = {} > {bound}",
+                        n[k] - o[k]
+                    );
+                }
+                if n != o {
+                    assert!(
+                        point_box_distance(s.object, n) >= OBJECT_RADIUS,
+                        "obstacle moved onto the object"
+                    );
+                    assert!(
+                        point_box_distance(s.base, n) >= BASE_RADIUS,
+                        "obstacle moved onto the robot"
+                    );
+                    assert!(
+                        point_box_distance(env.goal(), n) >= OBJECT_RADIUS,
+                        "obstacle moved onto the goal"
+                    );
+                }
+            }
+            assert!(
+                grid.feasible(&after, BASE_RADIUS, s.base, s.object, env.goal()),
+                "accepted layout is infeasible"
+            );
+        }
+    }
+    assert!(accepted > 0);
+    let stats = env.perturbation_stats();
+    assert_eq!((stats.accepted, stats.reverted), (accepted, reverted));
+}
+
+#[test]
+fn set_params_rejects_infeasible_layouts_and_moves_obstacles_in_the_live_world() {
+    let mut env = PusherEnv::new(PusherConfig {
+        n_obstacles: 2,
+        tasks_per_train_env: 40,
+        ..small(13)
+    })
+    .unwrap();
+    let mut rng = rng_from_seed(0);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    // a task whose goal sits deep in the corner, so two bars can fence it in
+    let t = (0..40)
+        .map(|k| task(0, k))
+        .find(|&t| {
+            let g = env.suite_task(t).goal;
+            g[0] <= -0.27 && g[1] <= -0.27
+        })
+        .expect("some goal lies in the corner");
+    env.reset(t, &mut rng, &mut obs);
+    let g = env.goal();
+    let fence = [g[0] + 0.06, -0.35, 0.02, 0.3, -0.35, g[1] + 0.06, 0.3, 0.02];
+    let before = env.save_state();
+    assert_eq!(env.set_params(&fence), Perturbation::RevertedInfeasible);
+    assert_eq!(
+        env.save_state(),
+        before,
+        "a rejected θ leaves the environment unchanged"
+    );
+    assert_eq!(env.perturbation_stats().reverted, 1);
+
+    // put a box right of the base, then drive into it: the base stops at the box
+    let s = env.robot_state();
+    let x = s.base[0] + 0.12;
+    let feasible = [x, s.base[1], 0.02, 0.06, -0.45, 0.45, 0.02, 0.02];
+    assert_eq!(env.set_params(&feasible), Perturbation::Accepted);
+    let mut theta = vec![0.0; 8];
+    env.params(&mut theta);
+    assert_eq!(theta, feasible);
+    for _ in 0..200 {
+        env.step(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0], &mut rng, &mut obs);
+    }
+    let after = env.robot_state();
+    assert!(
+        after.base[0] < x - 0.01 - BASE_RADIUS + 0.003,
+        "base at {:?} went through the box at x = {x}",
+        after.base
+    );
+    assert!(
+        after.base[0] > s.base[0] + 0.05,
+        "base should have moved up to the box"
+    );
+}
+
+#[test]
+fn goal_space_context_and_phase_endpoints() {
+    let mut env = PusherEnv::new(small(14)).unwrap();
+    let mut rng = rng_from_seed(0);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    env.reset(task(2, 1), &mut rng, &mut obs);
+    let t = env.task();
+    let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+    env.phase_endpoints(0, &mut a, &mut b);
+    assert_eq!(a, env.robot_state().ee);
+    assert_eq!(b, t.object);
+    env.phase_endpoints(1, &mut a, &mut b);
+    assert_eq!((a, b), (t.object, t.goal));
+    let mut g = [0.0; 2];
+    env.achieved_goal(&mut g);
+    assert_eq!(g, env.robot_state().ee);
+    let mut ctx = vec![0.0; env.spec().context_dim];
+    env.context(&mut ctx);
+    assert_eq!(ctx.len(), 24);
+    assert!(ctx.iter().all(|v| v.abs() <= 1.0));
+    // a sub-goal inside an obstacle is pushed out of it
+    let o = env.obstacles()[0];
+    let mut p = [o[0], o[1]];
+    env.project_subgoal(&mut p);
+    assert!(point_box_distance(p, &o) >= OBJECT_RADIUS - 1e-4);
+    let mut far = [3.0, -3.0];
+    env.project_subgoal(&mut far);
+    assert!(env.spec().goal.contains(&far));
+}
+
+#[test]
+fn exploration_term_is_potential_based() {
+    let scale = 0.3;
+    let mut env = PusherEnv::new(PusherConfig {
+        n_obstacles: 0,
+        ..small(15)
+    })
+    .unwrap();
+    let mut rng = rng_from_seed(0);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    env.reset(task(1, 1), &mut rng, &mut obs);
+    let s0 = env.robot_state();
+    let d0 = ((s0.ee[0] - s0.object[0]).powi(2) + (s0.ee[1] - s0.object[1]).powi(2)).sqrt();
+    let mut total = 0.0;
+    for _ in 0..40 {
+        total += env
+            .step(&[-0.5, -0.5, 0.2, 0.0, 0.0, 0.0], &mut rng, &mut obs)
+            .reward;
+    }
+    assert_eq!(env.phase(), 0, "the test expects to stay in phase 0");
+    let s = env.robot_state();
+    let d = ((s.ee[0] - s.object[0]).powi(2) + (s.ee[1] - s.object[1]).powi(2)).sqrt();
+    assert!(
+        (total - scale * (d0 - d) / 0.05).abs() < 1e-3,
+        "{total} vs {}",
+        scale * (d0 - d) / 0.05
+    );
+}
+
+#[test]
+fn config_round_trips_and_bad_values_name_the_field() {
+    let c = PusherConfig::default();
+    let json = serde_json::to_string(&c).unwrap();
+    let back: PusherConfig = serde_json::from_str(&json).unwrap();
+    assert_eq!(c, back);
+    let partial: PusherConfig = serde_json::from_str(r#"{"seed": 4, "n_obstacles": 3}"#).unwrap();
+    assert_eq!(
+        (partial.seed, partial.n_obstacles, partial.horizon),
+        (4, 3, c.horizon)
+    );
+    assert!(serde_json::from_str::<PusherConfig>(r#"{"n_obstacle": 3}"#).is_err());
+    match PusherEnv::new(PusherConfig {
+        physics_dt: -1.0,
+        ..c.clone()
+    }) {
+        Err(PusherError::InvalidConfig { field, .. }) => assert_eq!(field, "physics_dt"),
+        other => panic!("expected an invalid-config error, got {other:?}"),
+    }
+    match PusherEnv::new(PusherConfig { eg_beta: 2.0, ..c }) {
+        Err(PusherError::InvalidConfig { field, .. }) => assert_eq!(field, "eg_beta"),
+        other => panic!("expected an invalid-config error, got {other:?}"),
+    }
+}
+
+#[test]
+fn render_draws_obstacles_previous_outlines_and_paths() {
+    let env = PusherEnv::new(small(16)).unwrap();
+    let mut prev = vec![0.0; 24];
+    env.params(&mut prev);
+    prev[0] += 0.05;
+    let overlay = Overlay {
+        paths: vec![vec![vec![0.1, 0.1], vec![0.0, 0.0], vec![-0.2, -0.2]]],
+        previous_params: Some(prev),
+    };
+    let scene = env.render(&overlay);
+    let filled = scene
+        .shapes
+        .iter()
+        .filter(|s| matches!(s, Shape::Rect { fill: Some(_), .. }))
+        .count();
+    let outlined = scene
+        .shapes
+        .iter()
+        .filter(|s| {
+            matches!(
+                s,
+                Shape::Rect {
+                    fill: None,
+                    stroke: Some(_),
+                    ..
+                }
+            )
+        })
+        .count();
+    let lines = scene
+        .shapes
+        .iter()
+        .filter(|s| matches!(s, Shape::Line { .. }))
+        .count();
+    assert_eq!(filled, 4 + 6, "4 walls and 6 obstacles");
+    assert_eq!(outlined, 6, "6 previous obstacles outlined");
+    assert_eq!(lines, 2, "the sub-goal path and the arm");
+    assert!(scene.caption.contains("pusher"));
+    let plain = env.render(&Overlay::default());
+    assert!(plain.shapes.len() < scene.shapes.len());
+}
+
+#[test]
+fn observation_layout_and_ray_casts() {
+    let mut env = PusherEnv::new(PusherConfig {
+        n_obstacles: 1,
+        ..small(18)
+    })
+    .unwrap();
+    let mut rng = rng_from_seed(0);
+    let dim = env.spec().observation.flat_dim();
+    assert_eq!(dim, 53);
+    let mut obs = vec![0.0; dim];
+    env.reset(task(0, 0), &mut rng, &mut obs);
+    let s = env.robot_state();
+    // a box 0.1 to the right of the base (its near face at 0.1 − 0.01)
+    let theta = [s.base[0] + 0.1, s.base[1], 0.02, 0.04];
+    assert_eq!(env.set_params(&theta), Perturbation::Accepted);
+    env.observe(&mut obs);
+    assert_eq!(&obs[0..2], &s.base);
+    assert_eq!(&obs[16..18], &s.ee);
+    assert_eq!(&obs[18..20], &s.object);
+    assert_eq!(&obs[22..24], &env.goal());
+    assert_eq!(obs[24], 0.0);
+    let rays = &obs[25..41];
+    assert!(
+        (rays[0] - 0.09 / 0.5).abs() < 1e-5,
+        "ray 0 reads {}",
+        rays[0]
+    );
+    assert!(rays.iter().all(|r| (0.0..=1.0).contains(r)));
+    // the ray straight down hits the bottom wall (or stops at the range)
+    let down = ((s.base[1] + HALF_MAP) / 0.5).min(1.0);
+    assert!(
+        (rays[12] - down).abs() < 1e-5,
+        "ray 12 reads {} want {down}",
+        rays[12]
+    );
+    // nearest obstacle, relative
+    assert!((obs[41] - 0.1).abs() < 1e-6 && obs[42].abs() < 1e-6);
+    assert_eq!(&obs[43..45], &[0.02, 0.04]);
+    assert_eq!(&obs[45..53], &[0.0; 8], "absent obstacles read zero");
+    let mut pobs = vec![0.0; env.perturbation_obs_dim()];
+    env.perturbation_obs(&mut pobs);
+    assert_eq!(&pobs[0..2], &s.base);
+    assert!((pobs[7] - theta[0] / 0.5).abs() < 1e-6);
+}
+
+#[test]
+fn env_and_state_can_cross_threads() {
+    fn send<T: Send + 'static>() {}
+    send::<PusherEnv>();
+    send::<eatc_pusher::PusherState>();
+}
