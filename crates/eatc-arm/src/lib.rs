@@ -1,1 +1,62 @@
-//! # eatc-arm (under construction)
+//! # eatc-arm
+//!
+//! A URDF-loaded 7-DoF arm reaching among cube obstacles (SPEC §4.3, paper
+//! App. A.3): a serial-chain URDF loader on `urdf-rs` ([`Chain`]), forward
+//! kinematics and the geometric Jacobian with glam (allocation-free), collision
+//! checking with parry3d ([`CollisionChecker`]), differential IK as a clarabel
+//! QP ([`DiffIk`]), position IK ([`PositionIk`]), a bounded RRT-Connect
+//! feasibility check ([`rrt_connect`]) and the environment ([`ArmEnv`]) with
+//! every `eatc-core` environment trait.
+//!
+//! ```
+//! use eatc_arm::{ArmConfig, ArmEnv, Chain};
+//! use eatc_core::{rng_from_seed, Env, GoalEnv, Split};
+//!
+//! // kinematics of the bundled arm (Franka Emika Panda parameters)
+//! let chain = Chain::arm7();
+//! assert_eq!(chain.dof(), 7);
+//! let q = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+//! let tip = chain.tip_pose(&q).translation;
+//! assert!((tip.x - 0.307).abs() < 0.01 && tip.y.abs() < 1e-6 && (tip.z - 0.487).abs() < 0.01);
+//!
+//! // one episode step of the environment
+//! let mut env = ArmEnv::new(ArmConfig { train_envs: 2, tasks_per_train_env: 2, test_tasks: 2, ..ArmConfig::default() })?;
+//! let mut rng = rng_from_seed(0);
+//! let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+//! env.reset(env.spec().suite.task(Split::Train, 0), &mut rng, &mut obs);
+//! let out = env.step(&[0.5, 0.0, -0.2], &mut rng, &mut obs);
+//! assert!(out.reward.is_finite() && env.phase() <= env.phases());
+//! # Ok::<(), eatc_arm::ArmError>(())
+//! ```
+//!
+//! Design decisions (control period, ε, suite sizes, Eq. 5 steps, rewards) are
+//! documented in `docs/benchmarks/arm.md` and on [`ArmConfig`].
+
+mod chain;
+pub mod cli;
+mod collision;
+mod config;
+mod diffik;
+mod env;
+mod error;
+mod ik;
+mod kinematics;
+mod pose;
+mod render;
+mod rrt;
+
+pub use chain::{
+    Chain, ChainJoint, JointKind, JointLimits, LinkGeometry, MeshPolicy, ShapeSpec,
+    DEFAULT_VELOCITY_LIMIT,
+};
+pub use collision::{CollisionChecker, CollisionPair, CollisionReport, Obstacle};
+pub use config::{ActionMode, ArmConfig, Bounds3, ObstacleRanges};
+pub use diffik::{DiffIk, DiffIkConfig, QpInfo};
+pub use env::{ArmCounters, ArmEnv, ArmState, ArmStepInfo, PARAMS_PER_OBSTACLE};
+pub use error::ArmError;
+pub use ik::{IkConfig, IkSolution, PositionIk};
+pub use pose::Iso;
+pub use rrt::{rrt_connect, RrtConfig, RrtOutcome};
+
+/// The bundled URDF text of `assets/arm7/arm7.urdf`.
+pub const ARM7_URDF: &str = include_str!("../../../assets/arm7/arm7.urdf");
