@@ -8,9 +8,14 @@
     reason = "a command-line tool prints its results"
 )]
 
+mod config;
 mod draw;
+mod overrides;
 mod play;
 mod registry;
+mod run_dir;
+mod train;
+mod wiring;
 
 use anyhow::{bail, Result};
 use clap::{Args, Parser, Subcommand};
@@ -35,6 +40,21 @@ enum Command {
     /// the grid, objects by colour and letter, the agent with its facing
     /// arrow and its 5x5 view, inventory and key-step progress in the caption.
     Render(RenderArgs),
+    /// Train EAT-C or an ablation on a registered environment. Writes the
+    /// resolved config, metrics (JSON lines and CSV) at every evaluation
+    /// point, checkpoints and a final summary into the run folder; a killed
+    /// run continues with `--resume RUN_DIR`. Config layers: the preset's
+    /// defaults, then `--config FILE` (TOML), then `--set key=value`
+    /// (e.g. `--set trainer.depth=3 --set sac.lr=1e-3`), then the flags.
+    Train(TrainArgs),
+    /// Evaluate a run folder's latest checkpoint with the test protocol
+    /// (held-out environments and training environments with new tasks);
+    /// prints the report as JSON.
+    Eval(EvalArgs),
+    /// Kinematics tools for any serial-chain URDF: forward kinematics of the
+    /// tip, and position IK (clarabel differential-IK iterations).
+    #[command(subcommand)]
+    Arm(ArmCommand),
     /// Play a gridworld task by hand in the terminal (arrows or w/a/s and D/e
     /// move, p picks up, d drops/places, r restarts, q quits); shows the grid,
     /// reward, inventory and key-step progress after every key.
@@ -78,12 +98,92 @@ struct RenderArgs {
 }
 
 #[derive(Debug, Args)]
+struct TrainArgs {
+    /// Registered environment name (see `eatc envs`); required unless --resume.
+    #[arg(long, value_parser = parse_env)]
+    env: Option<EnvName>,
+    /// Method: eatc, no-eg, no-planner or sac (paper Table 2 ablations).
+    #[arg(long, value_parser = parse_method)]
+    method: Option<eatc_core::trainer::Method>,
+    /// Size preset: smoke (seconds), small (minutes), paper (the paper's budgets).
+    #[arg(long, value_enum, default_value = "small")]
+    preset: config::Preset,
+    /// A TOML file of config overrides (sections as in a run's config.toml).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override one config key, e.g. `--set trainer.depth=3`; repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// The run's seed (drives every RNG of the run).
+    #[arg(long, value_parser = parse_seed)]
+    seed: Option<u64>,
+    /// Learner threads (1: deterministic run to run).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Run folder (default runs/<env>/<method>/seed-<seed>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue the killed or unfinished run in this folder from its checkpoint.
+    #[arg(long, conflicts_with_all = ["env", "method", "config", "set", "seed", "out", "force"])]
+    resume: Option<PathBuf>,
+    /// Overwrite an existing run folder.
+    #[arg(long)]
+    force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Debug, Subcommand)]
+enum ArmCommand {
+    /// Print the tip pose for joint values as JSON (`position` xyz in metres,
+    /// `quaternion` xyzw).
+    Fk {
+        /// The URDF file (any serial chain: revolute, continuous, prismatic, fixed joints).
+        #[arg(long)]
+        urdf: PathBuf,
+        /// Tip link (default: the chain's last link).
+        #[arg(long)]
+        tip: Option<String>,
+        /// Joint values in radians (metres for prismatic joints), e.g. '[0,0.3,0,-1.5,0,1.8,0.8]'.
+        #[arg(long, allow_hyphen_values = true)]
+        joints: String,
+    },
+    /// Solve position IK for a tip position and print the joints and the
+    /// residual as JSON.
+    Ik {
+        /// The URDF file.
+        #[arg(long)]
+        urdf: PathBuf,
+        /// Tip link (default: the chain's last link).
+        #[arg(long)]
+        tip: Option<String>,
+        /// Target position `x,y,z` in metres (robot base frame).
+        #[arg(long, allow_hyphen_values = true)]
+        target: String,
+    },
+}
+
+#[derive(Debug, Args)]
+struct EvalArgs {
+    /// The run folder.
+    run: PathBuf,
+    /// Tasks per split (default: the run's trainer.eval_tasks).
+    #[arg(long)]
+    episodes: Option<usize>,
+}
+
+#[derive(Debug, Args)]
 struct PlayArgs {
     #[command(flatten)]
     env: EnvArgs,
 }
 
 fn parse_env(s: &str) -> Result<EnvName, String> {
+    s.parse()
+}
+
+fn parse_method(s: &str) -> Result<eatc_core::trainer::Method, String> {
     s.parse()
 }
 
@@ -162,10 +262,123 @@ fn play(args: &PlayArgs) -> Result<()> {
     }
 }
 
+fn git_revision() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+fn train_cmd(args: &TrainArgs) -> Result<()> {
+    let (cfg, dir, resume) = if let Some(path) = &args.resume {
+        let dir = run_dir::RunDir::open(path)?;
+        let text = std::fs::read_to_string(dir.file("config.toml"))?;
+        let mut cfg: config::RunConfig =
+            toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", dir.file("config.toml").display()))?;
+        if let Some(t) = args.threads {
+            cfg.set_threads(t);
+        }
+        (cfg, dir, true)
+    } else {
+        let Some(env) = args.env else {
+            bail!("--env is required (or --resume RUN_DIR); known environments: {}", EnvName::known());
+        };
+        let mut base = config::RunConfig::preset(args.preset);
+        base.run.env = env.as_str().to_string();
+        let mut cfg = overrides::resolve(&base, args.config.as_deref(), &args.set)?;
+        cfg.run.env = env.as_str().to_string();
+        if let Some(m) = args.method {
+            cfg.trainer.method = m;
+        }
+        if let Some(s) = args.seed {
+            cfg.run.seed = s;
+        }
+        if let Some(t) = args.threads {
+            cfg.set_threads(t);
+        } else {
+            let t = cfg.run.threads;
+            cfg.set_threads(t);
+        }
+        cfg.validate()?;
+        let out = args.out.clone().unwrap_or_else(|| {
+            PathBuf::from("runs").join(env.as_str()).join(cfg.trainer.method.name()).join(format!("seed-{}", cfg.run.seed))
+        });
+        let dir = run_dir::RunDir::create(&out, args.force)?;
+        dir.write_atomic("config.toml", &toml::to_string(&cfg)?)?;
+        let meta = serde_json::json!({
+            "eatc_version": env!("CARGO_PKG_VERSION"),
+            "git_revision": git_revision(),
+            "env": cfg.run.env,
+            "method": cfg.trainer.method.name(),
+            "preset": cfg.run.preset.name(),
+            "seed": cfg.run.seed,
+            "threads": cfg.run.threads,
+            "command": std::env::args().collect::<Vec<_>>(),
+        });
+        dir.write_atomic("meta.json", &serde_json::to_string_pretty(&meta)?)?;
+        (cfg, dir, false)
+    };
+    cfg.validate()?;
+    let job = wiring::Job::Train { dir: &dir, resume, quiet: args.quiet };
+    let wiring::Outcome::Trained(summary) = wiring::run(&cfg, job)? else { unreachable!("a training job") };
+    println!(
+        "{} {} seed {}: {} env steps in {:.1} s; success on new environments {:.2}, on training environments with new tasks {:.2}; results in {}",
+        cfg.run.env,
+        cfg.trainer.method,
+        cfg.run.seed,
+        summary.env_steps,
+        summary.wall_time,
+        summary.eval.heldout_env.success_rate,
+        summary.eval.heldout_task.success_rate,
+        dir.path().display()
+    );
+    Ok(())
+}
+
+fn eval_cmd(args: &EvalArgs) -> Result<()> {
+    let dir = run_dir::RunDir::open(&args.run)?;
+    let text = std::fs::read_to_string(dir.file("config.toml"))?;
+    let cfg: config::RunConfig =
+        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", dir.file("config.toml").display()))?;
+    let tasks = args.episodes.unwrap_or(cfg.trainer.eval_tasks);
+    let wiring::Outcome::Evaluated(report) = wiring::run(&cfg, wiring::Job::Eval { dir: &dir, tasks })? else {
+        unreachable!("an evaluation job")
+    };
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(())
+}
+
+fn arm_cmd(cmd: &ArmCommand) -> Result<()> {
+    let text = match cmd {
+        ArmCommand::Fk { urdf, tip, joints } => {
+            let q = eatc_arm::cli::parse_joints(joints)?;
+            eatc_arm::cli::fk_json(urdf, tip.as_deref(), &q)?
+        }
+        ArmCommand::Ik { urdf, tip, target } => {
+            let t = eatc_arm::cli::parse_target(target)?;
+            eatc_arm::cli::ik_json(urdf, tip.as_deref(), t)?
+        }
+    };
+    println!("{text}");
+    Ok(())
+}
+
 fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("EATC_LOG").unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Envs => envs(),
+        Command::Train(a) => train_cmd(a),
+        Command::Eval(a) => eval_cmd(a),
+        Command::Arm(c) => arm_cmd(c),
         Command::Render(a) => render(a),
         Command::Play(a) => play(a),
     };

@@ -12,10 +12,6 @@ use std::str::FromStr;
 
 /// A registered environment name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[allow(
-    clippy::enum_variant_names,
-    reason = "variants spell the registered names; `pusher` and `arm` join later"
-)]
 pub enum EnvName {
     /// `gridworld-hunting`.
     GridworldHunting,
@@ -23,14 +19,20 @@ pub enum EnvName {
     GridworldScavenging,
     /// `gridworld-salad`.
     GridworldSalad,
+    /// `pusher`: the rapier2d 2D pusher.
+    Pusher,
+    /// `arm`: the URDF-loaded 7-DoF arm.
+    Arm,
 }
 
 impl EnvName {
     /// Every registered environment, in listing order.
-    pub const ALL: [EnvName; 3] = [
+    pub const ALL: [EnvName; 5] = [
         EnvName::GridworldHunting,
         EnvName::GridworldScavenging,
         EnvName::GridworldSalad,
+        EnvName::Pusher,
+        EnvName::Arm,
     ];
 
     /// Every registered environment.
@@ -44,6 +46,8 @@ impl EnvName {
             EnvName::GridworldHunting => "gridworld-hunting",
             EnvName::GridworldScavenging => "gridworld-scavenging",
             EnvName::GridworldSalad => "gridworld-salad",
+            EnvName::Pusher => "pusher",
+            EnvName::Arm => "arm",
         }
     }
 
@@ -58,6 +62,12 @@ impl EnvName {
             }
             EnvName::GridworldSalad => {
                 "10x10 grid: pick up lettuce, place it on the tomato (salad), place the salad on the plate"
+            }
+            EnvName::Pusher => {
+                "rapier2d: a mobile base with a 4-joint arm pushes a round object to the goal past 6 box obstacles"
+            }
+            EnvName::Arm => {
+                "7-DoF Panda-kinematics arm (URDF): reach the goal past 5 cubes without colliding; clarabel differential IK"
             }
         }
     }
@@ -83,6 +93,14 @@ impl EnvName {
             EnvName::GridworldHunting => grid(TaskKind::Hunting),
             EnvName::GridworldScavenging => grid(TaskKind::Scavenging),
             EnvName::GridworldSalad => grid(TaskKind::Salad),
+            EnvName::Pusher => {
+                let env = eatc_pusher::PusherEnv::new(eatc_pusher::PusherConfig { seed, ..Default::default() })?;
+                Ok(LoadedEnv::Pusher(Box::new(env)))
+            }
+            EnvName::Arm => {
+                let env = eatc_arm::ArmEnv::new(eatc_arm::ArmConfig { seed, ..Default::default() })?;
+                Ok(LoadedEnv::Arm(Box::new(env)))
+            }
         }
     }
 }
@@ -116,6 +134,10 @@ impl<T: Env + Render> RenderEnv for T {}
 pub enum LoadedEnv {
     /// A gridworld task.
     Grid(Box<GridEnv>),
+    /// The 2D pusher.
+    Pusher(Box<eatc_pusher::PusherEnv>),
+    /// The 7-DoF arm.
+    Arm(Box<eatc_arm::ArmEnv>),
 }
 
 impl LoadedEnv {
@@ -123,6 +145,8 @@ impl LoadedEnv {
     pub fn as_dyn(&mut self) -> &mut dyn RenderEnv {
         match self {
             LoadedEnv::Grid(g) => g.as_mut(),
+            LoadedEnv::Pusher(p) => p.as_mut(),
+            LoadedEnv::Arm(a) => a.as_mut(),
         }
     }
 }
@@ -184,4 +208,16 @@ pub fn task_ref(
         );
     }
     Ok(t)
+}
+
+impl EnvName {
+    /// The gridworld task of a gridworld name.
+    pub fn grid_kind(self) -> Option<TaskKind> {
+        match self {
+            EnvName::GridworldHunting => Some(TaskKind::Hunting),
+            EnvName::GridworldScavenging => Some(TaskKind::Scavenging),
+            EnvName::GridworldSalad => Some(TaskKind::Salad),
+            EnvName::Pusher | EnvName::Arm => None,
+        }
+    }
 }

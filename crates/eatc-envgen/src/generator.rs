@@ -1,0 +1,221 @@
+//! [`AdversarialGenerator`].
+
+use eatc_core::{ActMode, EnvGenerator, Persist, PersistError, Rng, Space, Stats, TrainError};
+use eatc_rl::a2c::PolicyKind;
+use eatc_rl::{A2c, A2cConfig, RlError};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Settings of the generator: the A2C learner's (SPEC §3: γ_e = 0.9).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvGenConfig {
+    /// The A2C learner (policy and value MLPs, lr, γ_e, n-step, entropy bonus).
+    pub a2c: A2cConfig,
+}
+
+impl Default for EnvGenConfig {
+    fn default() -> Self {
+        EnvGenConfig { a2c: A2cConfig { gamma: 0.9, ..A2cConfig::default() } }
+    }
+}
+
+/// Constructing a generator failed.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvGenError {
+    /// The A2C learner rejected its config.
+    #[error("environment generator: {0}")]
+    Learner(#[from] RlError),
+}
+
+/// A proposal waiting for its outcome: (s_e, b_t).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct Pending {
+    state: Vec<f32>,
+    action: Vec<f32>,
+    reward: Option<f32>,
+}
+
+/// π_e: A2C over the environment's perturbation space.
+#[derive(Debug)]
+pub struct AdversarialGenerator {
+    a2c: A2c,
+    state_dim: usize,
+    pending: Option<Pending>,
+    steps: usize,
+    return_sum: f32,
+}
+
+impl AdversarialGenerator {
+    /// A generator observing `state_dim` values (see
+    /// [`eatc_core::trainer::generator_state_dim`]) and acting in `space`.
+    pub fn new(cfg: EnvGenConfig, state_dim: usize, space: &Space, rng: &mut Rng) -> Result<Self, EnvGenError> {
+        let a2c = A2c::new(cfg.a2c, state_dim, PolicyKind::from_space(space), rng)?;
+        Ok(AdversarialGenerator { a2c, state_dim, pending: None, steps: 0, return_sum: 0.0 })
+    }
+
+    /// The underlying learner.
+    pub fn learner(&self) -> &A2c {
+        &self.a2c
+    }
+
+    /// Hand a finished proposal to the learner; `next` is the following
+    /// generator state, or `None` at the end of an episode (terminal).
+    fn flush(&mut self, next: Option<&[f32]>) {
+        let Some(p) = self.pending.take() else { return };
+        let r = p.reward.unwrap_or(0.0);
+        match next {
+            Some(n) => self.a2c.record(&p.state, &p.action, r, n, false, false),
+            None => self.a2c.record(&p.state, &p.action, r, &p.state, true, false),
+        }
+        self.steps += 1;
+        self.return_sum += r;
+    }
+}
+
+impl EnvGenerator for AdversarialGenerator {
+    fn propose(&mut self, state: &[f32], mode: ActMode, rng: &mut Rng, b: &mut [f32]) {
+        assert_eq!(state.len(), self.state_dim, "generator state length");
+        if self.pending.as_ref().is_some_and(|p| p.reward.is_some()) {
+            self.flush(Some(state));
+        }
+        self.a2c.act(state, mode, rng, b);
+        self.pending = Some(Pending { state: state.to_vec(), action: b.to_vec(), reward: None });
+    }
+
+    fn reward(&mut self, r_e: f32, last: bool) {
+        if let Some(p) = self.pending.as_mut() {
+            p.reward = Some(r_e);
+        }
+        if last {
+            self.flush(None);
+        }
+    }
+
+    fn train(&mut self, _rng: &mut Rng) -> Result<Stats, TrainError> {
+        let mut stats = Stats::default();
+        if self.a2c.recorded() == 0 {
+            return Ok(stats);
+        }
+        let s = self.a2c.update().map_err(|e| TrainError { component: "envgen".into(), message: e.to_string() })?;
+        stats.set("policy_loss", s.policy_loss as f64);
+        stats.set("value_loss", s.value_loss as f64);
+        stats.set("entropy", s.entropy as f64);
+        stats.set("steps", self.steps as f64);
+        stats.set("mean_reward", (self.return_sum / self.steps.max(1) as f32) as f64);
+        self.steps = 0;
+        self.return_sum = 0.0;
+        Ok(stats)
+    }
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct Saved {
+    state_dim: usize,
+    pending: Option<Pending>,
+    steps: usize,
+    return_sum: f32,
+}
+
+impl Persist for AdversarialGenerator {
+    fn save(&self, dir: &Path) -> Result<(), PersistError> {
+        let fmt = |e: &dyn std::fmt::Display| PersistError::Format { path: dir.display().to_string(), message: e.to_string() };
+        // the learner's own RNG slot is unused (the trainer owns the RNG)
+        self.a2c.save(dir, &eatc_core::rng_from_seed(0)).map_err(|e| fmt(&e))?;
+        let saved = Saved { state_dim: self.state_dim, pending: self.pending.clone(), steps: self.steps, return_sum: self.return_sum };
+        let path = dir.join("generator.json");
+        let text = serde_json::to_string(&saved).map_err(|e| fmt(&e))?;
+        std::fs::write(&path, text).map_err(|source| PersistError::Io { path: path.display().to_string(), source })
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), PersistError> {
+        let path = dir.join("generator.json");
+        let text = std::fs::read_to_string(&path).map_err(|source| PersistError::Io { path: path.display().to_string(), source })?;
+        let saved: Saved = serde_json::from_str(&text)
+            .map_err(|e| PersistError::Format { path: path.display().to_string(), message: e.to_string() })?;
+        if saved.state_dim != self.state_dim {
+            return Err(PersistError::Format {
+                path: path.display().to_string(),
+                message: format!("generator state dimension {} != {}", saved.state_dim, self.state_dim),
+            });
+        }
+        let (a2c, _) = A2c::load(dir).map_err(|e| PersistError::Format { path: dir.display().to_string(), message: e.to_string() })?;
+        self.a2c = a2c;
+        self.pending = saved.pending;
+        self.steps = saved.steps;
+        self.return_sum = saved.return_sum;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng as _;
+
+    /// The generator learns to be adversarial: in a toy where the agent fails
+    /// its sub-task whenever b > 0 (and succeeds otherwise), the generator's
+    /// mean proposal becomes positive.
+    #[test]
+    fn learns_to_make_the_agent_fail() {
+        let mut rng = eatc_core::rng_from_seed(4);
+        let cfg = EnvGenConfig { a2c: A2cConfig { lr: 3e-3, ..EnvGenConfig::default().a2c } };
+        let mut eg = AdversarialGenerator::new(cfg, 3, &Space::uniform_box(1, -1.0, 1.0), &mut rng).unwrap();
+        let mut b = [0.0f32];
+        let mean_b = |eg: &mut AdversarialGenerator, rng: &mut Rng| {
+            let mut b = [0.0f32];
+            eg.propose(&[0.0, 1.0, 0.5], ActMode::Deterministic, rng, &mut b);
+            eg.pending = None;
+            b[0]
+        };
+        let before = mean_b(&mut eg, &mut rng);
+        for _ in 0..300 {
+            for t in 0..4 {
+                let s = [rng.random::<f32>(), 1.0, 0.5];
+                eg.propose(&s, ActMode::Explore, &mut rng, &mut b);
+                let agent_succeeds = b[0] <= 0.0;
+                eg.reward(if agent_succeeds { -1.0 } else { 0.0 }, t == 3);
+            }
+            eg.train(&mut rng).unwrap();
+        }
+        let after = mean_b(&mut eg, &mut rng);
+        assert!(after > before + 0.2 && after > 0.1, "mean proposal {before} -> {after}");
+    }
+
+    #[test]
+    fn categorical_generator_for_discrete_spaces() {
+        let mut rng = eatc_core::rng_from_seed(1);
+        let mut eg = AdversarialGenerator::new(EnvGenConfig::default(), 4, &Space::Discrete(125), &mut rng).unwrap();
+        let mut b = [0.0f32];
+        for _ in 0..20 {
+            eg.propose(&[0.1, 0.2, 0.3, 0.4], ActMode::Explore, &mut rng, &mut b);
+            assert!(Space::Discrete(125).contains(&b), "{b:?}");
+            eg.reward(0.0, false);
+        }
+        eg.reward(-1.0, true);
+        let s = eg.train(&mut rng).unwrap();
+        assert_eq!(s.get("steps"), Some(20.0));
+    }
+
+    #[test]
+    fn checkpoint_round_trip() {
+        let mut rng = eatc_core::rng_from_seed(2);
+        let space = Space::uniform_box(2, -1.0, 1.0);
+        let mut eg = AdversarialGenerator::new(EnvGenConfig::default(), 3, &space, &mut rng).unwrap();
+        let mut b = [0.0f32; 2];
+        eg.propose(&[0.0, 0.1, 0.2], ActMode::Explore, &mut rng, &mut b);
+        eg.reward(-1.0, true);
+        eg.train(&mut rng).unwrap();
+        let dir = std::env::temp_dir().join(format!("eatc-envgen-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        eg.save(&dir).unwrap();
+        let mut other = AdversarialGenerator::new(EnvGenConfig::default(), 3, &space, &mut eatc_core::rng_from_seed(9)).unwrap();
+        other.load(&dir).unwrap();
+        let (mut b1, mut b2) = ([0.0f32; 2], [0.0f32; 2]);
+        eg.propose(&[0.3, 0.1, 0.2], ActMode::Deterministic, &mut rng, &mut b1);
+        other.propose(&[0.3, 0.1, 0.2], ActMode::Deterministic, &mut rng, &mut b2);
+        assert_eq!(b1, b2);
+        let mut wrong = AdversarialGenerator::new(EnvGenConfig::default(), 5, &space, &mut rng).unwrap();
+        assert!(wrong.load(&dir).is_err(), "a mismatched checkpoint is an error");
+    }
+}

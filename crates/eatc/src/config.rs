@@ -1,0 +1,171 @@
+//! The run configuration: every component's typed config in one serde
+//! structure with the paper's defaults, presets, a TOML file and `--set`
+//! overrides on top (see [`crate::overrides`]).
+
+use anyhow::{bail, Result};
+use eatc_arm::ArmConfig;
+use eatc_core::trainer::TrainerConfig;
+use eatc_envgen::EnvGenConfig;
+use eatc_gridworld::GridConfig;
+use eatc_planner::PlannerConfig;
+use eatc_pusher::PusherConfig;
+use eatc_rl::{DiscreteSacConfig, GridNetConfig, SacConfig};
+use serde::{Deserialize, Serialize};
+
+/// Size presets (SPEC §7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// Seconds: used by tests.
+    Smoke,
+    /// Minutes on 2 cores: the README's main command and docs/RESULTS.md.
+    Small,
+    /// The paper's budgets and network sizes (hours to days; for a cluster).
+    Paper,
+}
+
+impl Preset {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Smoke => "smoke",
+            Preset::Small => "small",
+            Preset::Paper => "paper",
+        }
+    }
+}
+
+/// Everything a run needs, written resolved into the run folder as
+/// `config.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// What and how long to run.
+    pub run: RunSection,
+    /// The EAT-C trainer (Alg. 3–5).
+    pub trainer: TrainerConfig,
+    /// Continuous SAC (pusher, arm; paper Table 5).
+    pub sac: SacConfig,
+    /// Discrete SAC (gridworld; paper Table 6).
+    pub discrete_sac: DiscreteSacConfig,
+    /// The path planner.
+    pub planner: PlannerConfig,
+    /// The environment generator (A2C).
+    pub envgen: EnvGenConfig,
+    /// Gridworld environments.
+    pub gridworld: GridConfig,
+    /// 2D pusher.
+    pub pusher: PusherConfig,
+    /// 7-DoF arm.
+    pub arm: ArmConfig,
+}
+
+/// Identity of the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunSection {
+    /// Registered environment name.
+    pub env: String,
+    /// Preset the config was built from.
+    pub preset: Preset,
+    /// The run's seed: drives every RNG (the environment suite's seed is the
+    /// environment section's own `seed`).
+    pub seed: u64,
+    /// Threads for the learners (1 = deterministic).
+    pub threads: usize,
+}
+
+impl Default for RunSection {
+    fn default() -> Self {
+        RunSection { env: "gridworld-hunting".into(), preset: Preset::Paper, seed: 0, threads: 1 }
+    }
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            run: RunSection::default(),
+            trainer: TrainerConfig::default(),
+            sac: SacConfig::default(),
+            discrete_sac: DiscreteSacConfig { grid_net: Some(GridNetConfig::default()), ..DiscreteSacConfig::default() },
+            planner: PlannerConfig::default(),
+            envgen: EnvGenConfig::default(),
+            gridworld: GridConfig::default(),
+            pusher: PusherConfig::default(),
+            arm: ArmConfig::default(),
+        }
+    }
+}
+
+impl RunConfig {
+    /// The defaults with `preset` applied.
+    pub fn preset(preset: Preset) -> Self {
+        let mut c = RunConfig::default();
+        c.run.preset = preset;
+        let t = &mut c.trainer;
+        match preset {
+            Preset::Paper => {
+                t.total_env_steps = 1_000_000;
+                t.eval_every = 20_000;
+                t.eval_tasks = 30;
+                t.checkpoint_every = 50_000;
+            }
+            Preset::Small => {
+                t.total_env_steps = 30_000;
+                t.eval_every = 3_000;
+                t.eval_tasks = 20;
+                t.checkpoint_every = 10_000;
+                t.depth = 2;
+                for h in [&mut c.sac.hidden] {
+                    *h = vec![128, 128];
+                }
+                c.sac.batch_size = 128;
+                c.sac.learning_starts = 500;
+                c.sac.buffer_capacity = 100_000;
+                c.discrete_sac.batch_size = 128;
+                c.discrete_sac.learning_starts = 500;
+                c.discrete_sac.buffer_capacity = 100_000;
+                c.planner.hidden = vec![64, 64];
+                c.envgen.a2c.hidden = vec![64, 64];
+            }
+            Preset::Smoke => {
+                t.total_env_steps = 1_200;
+                t.eval_every = 400;
+                t.eval_tasks = 3;
+                t.checkpoint_every = 400;
+                t.depth = 2;
+                t.episodes_per_task = 2;
+                c.sac.hidden = vec![32, 32];
+                c.sac.batch_size = 32;
+                c.sac.learning_starts = 100;
+                c.sac.buffer_capacity = 5_000;
+                c.discrete_sac.batch_size = 32;
+                c.discrete_sac.learning_starts = 100;
+                c.discrete_sac.buffer_capacity = 5_000;
+                c.planner.hidden = vec![16, 16];
+                c.planner.cost_min_data = 16;
+                c.envgen.a2c.hidden = vec![16, 16];
+            }
+        }
+        c
+    }
+
+    /// Set the thread count of every learner.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.run.threads = threads;
+        self.sac.threads = threads;
+        self.discrete_sac.threads = threads;
+    }
+
+    /// Check the cross-component invariants; component configs check
+    /// themselves when their component is built.
+    pub fn validate(&self) -> Result<()> {
+        if let Err(e) = self.trainer.validate() {
+            bail!("{e}");
+        }
+        if self.run.threads == 0 {
+            bail!("run.threads = 0 (at least 1)");
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,185 @@
+//! The training loop around the generic trainer: progress bar, metrics rows at
+//! every evaluation point, checkpoints, resume, final summary.
+
+use crate::run_dir::RunDir;
+use anyhow::{anyhow, Context, Result};
+use eatc_core::trainer::{Counters, EvalReport, Trainer, TrainerState};
+use eatc_core::{Agent, EnvGenerator, Persist, Perturbable, Planner, Restore};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+use std::path::Path;
+use std::time::Instant;
+
+/// Loop bookkeeping saved with every checkpoint.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub struct LoopState {
+    /// Next environment step at which to evaluate.
+    pub next_eval: u64,
+    /// Next environment step at which to checkpoint.
+    pub next_checkpoint: u64,
+    /// Wall time spent before this process (seconds).
+    pub wall_time: f64,
+    /// Evaluation rows written.
+    pub rows: u64,
+}
+
+/// The last evaluation, for the summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Environment steps trained.
+    pub env_steps: u64,
+    /// Wall time in seconds (over all resumed parts).
+    pub wall_time: f64,
+    /// The final evaluation.
+    pub eval: EvalReport,
+}
+
+fn put(row: &mut Map<String, Value>, key: &str, v: f64) {
+    let v = if v.is_finite() { Value::from(v) } else { Value::Null };
+    row.insert(key.to_string(), v);
+}
+
+/// One metrics row from an evaluation and the counters since the last row.
+pub fn metrics_row(env_steps: u64, episodes: u64, wall: f64, sps: f64, eval: &EvalReport, c: &Counters) -> Map<String, Value> {
+    let mut row = Map::new();
+    row.insert("env_steps".into(), env_steps.into());
+    row.insert("episodes".into(), episodes.into());
+    put(&mut row, "wall_time", wall);
+    put(&mut row, "perf/sps", sps);
+    for (name, r) in [("heldout_env", &eval.heldout_env), ("heldout_task", &eval.heldout_task)] {
+        put(&mut row, &format!("charts/success_{name}"), r.success_rate);
+        put(&mut row, &format!("charts/return_{name}"), r.mean_return);
+        put(&mut row, &format!("charts/collision_rate_{name}"), r.collision_rate);
+        put(&mut row, &format!("charts/episode_length_{name}"), r.mean_steps);
+    }
+    let ratio = |a: u64, b: u64| if b == 0 { f64::NAN } else { a as f64 / b as f64 };
+    put(&mut row, "train/layer_success", ratio(c.layers_solved, c.layers));
+    put(&mut row, "train/subtask_success", ratio(c.subtasks_reached, c.subtasks));
+    put(&mut row, "reach/replans", c.replans as f64);
+    put(&mut row, "eg/proposals", c.proposals as f64);
+    put(&mut row, "eg/infeasible_rate", ratio(c.infeasible, c.proposals));
+    put(&mut row, "eg/return", if c.eg_episodes == 0 { f64::NAN } else { c.eg_return_sum / c.eg_episodes as f64 });
+    for (k, (meas, pred, n)) in c.layer_costs.iter().enumerate() {
+        if *n > 0 {
+            put(&mut row, &format!("planner/cost_measured_l{k}"), meas / *n as f64);
+            put(&mut row, &format!("planner/cost_predicted_l{k}"), pred / *n as f64);
+        }
+    }
+    for (prefix, stats) in [("agent", &c.agent_stats), ("planner", &c.planner_stats), ("eg", &c.eg_stats)] {
+        for (k, v) in &stats.0 {
+            let key = if k.contains('/') { format!("{prefix}/{}", k.replace('/', "_")) } else { format!("{prefix}/{k}") };
+            put(&mut row, &key, *v);
+        }
+    }
+    row
+}
+
+/// Write a checkpoint of everything needed to continue exactly.
+pub fn save_checkpoint<E, A, P, G>(dir: &RunDir, tr: &Trainer<E, A, P, G>, ls: &LoopState) -> Result<()>
+where
+    E: Perturbable + Restore,
+    A: Agent + Persist,
+    P: Planner + Persist,
+    G: EnvGenerator + Persist,
+{
+    dir.save_checkpoint(|ck| {
+        let state = serde_json::to_string(tr.state()).context("serialising the trainer state")?;
+        std::fs::write(ck.join("trainer.json"), state)?;
+        std::fs::write(ck.join("loop.json"), serde_json::to_string(ls)?)?;
+        for (name, f) in [("agent", 0), ("planner", 1), ("envgen", 2)] {
+            let sub = ck.join(name);
+            std::fs::create_dir_all(&sub)?;
+            match f {
+                0 => tr.agent.save(&sub),
+                1 => tr.planner.save(&sub),
+                _ => tr.generator.save(&sub),
+            }
+            .map_err(|e| anyhow!("saving the {name}: {e}"))?;
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
+
+/// Load the checkpoint at `ck` into the trainer; a corrupt or truncated file is
+/// an error naming it (the run folder is left as it is).
+pub fn load_checkpoint<E, A, P, G>(ck: &Path, tr: &mut Trainer<E, A, P, G>) -> Result<LoopState>
+where
+    E: Perturbable + Restore,
+    A: Agent + Persist,
+    P: Planner + Persist,
+    G: EnvGenerator + Persist,
+{
+    let read = |name: &str| -> Result<String> {
+        let p = ck.join(name);
+        std::fs::read_to_string(&p).with_context(|| format!("reading checkpoint file {}", p.display()))
+    };
+    let state: TrainerState = serde_json::from_str(&read("trainer.json")?)
+        .map_err(|e| anyhow!("checkpoint file {} is corrupt: {e}", ck.join("trainer.json").display()))?;
+    let ls: LoopState = serde_json::from_str(&read("loop.json")?)
+        .map_err(|e| anyhow!("checkpoint file {} is corrupt: {e}", ck.join("loop.json").display()))?;
+    tr.agent.load(&ck.join("agent")).map_err(|e| anyhow!("loading the agent checkpoint: {e}"))?;
+    tr.planner.load(&ck.join("planner")).map_err(|e| anyhow!("loading the planner checkpoint: {e}"))?;
+    tr.generator.load(&ck.join("envgen")).map_err(|e| anyhow!("loading the generator checkpoint: {e}"))?;
+    tr.set_state(state);
+    Ok(ls)
+}
+
+/// Train until the step budget is spent, evaluating, logging and
+/// checkpointing on the way.
+pub fn run<E, A, P, G>(dir: &RunDir, tr: &mut Trainer<E, A, P, G>, mut ls: LoopState, quiet: bool) -> Result<Summary>
+where
+    E: Perturbable + Restore,
+    A: Agent + Persist,
+    P: Planner + Persist,
+    G: EnvGenerator + Persist,
+{
+    let cfg = tr.config().clone();
+    let t0 = Instant::now();
+    let pb = if quiet { ProgressBar::hidden() } else { ProgressBar::new(cfg.total_env_steps) };
+    pb.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps  {msg}  ETA {eta}")
+            .expect("valid template"),
+    );
+    pb.set_position(tr.env_steps());
+    let mut last = (tr.env_steps(), 0.0f64);
+    let mut eval = EvalReport::default();
+    if ls.rows == 0 && tr.env_steps() == 0 {
+        // the curve starts at step 0
+        ls.next_eval = 0;
+    }
+    loop {
+        let wall = ls.wall_time + t0.elapsed().as_secs_f64();
+        if tr.env_steps() >= ls.next_eval || tr.done() {
+            eval = tr.evaluate(cfg.eval_tasks).map_err(|e| anyhow!("evaluation failed: {e}"))?;
+            let counters = tr.take_counters();
+            let sps = (tr.env_steps() - last.0) as f64 / (wall - last.1).max(1e-9);
+            last = (tr.env_steps(), wall);
+            let row = metrics_row(tr.env_steps(), tr.state().episodes, wall, sps, &eval, &counters);
+            dir.append_metrics(&row)?;
+            ls.rows += 1;
+            ls.next_eval = (tr.env_steps() / cfg.eval_every + 1) * cfg.eval_every;
+            pb.set_message(format!(
+                "success(new envs) {:.2}  steps/s {:.0}",
+                eval.heldout_env.success_rate, sps
+            ));
+            tracing::info!(env_steps = tr.env_steps(), success = eval.heldout_env.success_rate, "evaluation");
+        }
+        if tr.env_steps() >= ls.next_checkpoint || tr.done() {
+            ls.next_checkpoint = (tr.env_steps() / cfg.checkpoint_every + 1) * cfg.checkpoint_every;
+            let mut saved = ls;
+            saved.wall_time = wall;
+            save_checkpoint(dir, tr, &saved)?;
+        }
+        if tr.done() {
+            break;
+        }
+        tr.train_task().map_err(|e| anyhow!("training failed at env step {}: {e}", tr.env_steps()))?;
+        pb.set_position(tr.env_steps().min(cfg.total_env_steps));
+    }
+    pb.finish_and_clear();
+    let summary = Summary { env_steps: tr.env_steps(), wall_time: ls.wall_time + t0.elapsed().as_secs_f64(), eval };
+    dir.write_atomic("summary.json", &serde_json::to_string_pretty(&summary)?)?;
+    Ok(summary)
+}

@@ -1,0 +1,110 @@
+//! Wiring: the only place that names concrete simulators and learners. Builds
+//! the environment, agent, planner and generator for a run and hands them to
+//! the generic trainer.
+
+use crate::config::RunConfig;
+use crate::registry::EnvName;
+use crate::run_dir::RunDir;
+use crate::train::{self, LoopState, Summary};
+use anyhow::{anyhow, Context, Result};
+use eatc_core::trainer::{agent_input_dim, generator_state_dim, EvalReport, Trainer};
+use eatc_core::{Agent, Env, Persist, Perturbable, Restore};
+use eatc_envgen::AdversarialGenerator;
+use eatc_planner::PathPlanner;
+use eatc_rl::{DiscreteSac, Sac};
+
+/// What to do with the built trainer.
+pub enum Job<'a> {
+    /// Train into `dir` (resuming from its checkpoint when `resume`).
+    Train {
+        /// The run folder.
+        dir: &'a RunDir,
+        /// Continue from the folder's checkpoint.
+        resume: bool,
+        /// No progress bar.
+        quiet: bool,
+    },
+    /// Load the checkpoint at `dir` and evaluate on `tasks` tasks per split.
+    Eval {
+        /// The run folder.
+        dir: &'a RunDir,
+        /// Tasks per split.
+        tasks: usize,
+    },
+}
+
+/// The result of a job.
+pub enum Outcome {
+    /// A finished training run.
+    Trained(Summary),
+    /// An evaluation.
+    Evaluated(EvalReport),
+}
+
+/// Build everything for `cfg` and run `job`.
+pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
+    let name: EnvName = cfg.run.env.parse().map_err(|e: String| anyhow!(e))?;
+    let mut rng = eatc_core::rng_from_seed(cfg.run.seed ^ 0xb01d_0000_0000_0001);
+    match name {
+        EnvName::GridworldHunting | EnvName::GridworldScavenging | EnvName::GridworldSalad => {
+            let kind = name.grid_kind().expect("a gridworld name");
+            let env = eatc_gridworld::GridEnv::new(kind, cfg.gridworld.clone())?;
+            let mut sac_cfg = cfg.discrete_sac.clone();
+            if let Some(g) = sac_cfg.grid_net.as_mut() {
+                // the view encoder reads the egocentric one-hot view; the rest
+                // (inventory, facing, progress, sub-goal features) goes to the
+                // inventory encoder
+                g.view_dim = eatc_gridworld::VIEW_LEN;
+            }
+            let n = env.spec().action.discrete_n().expect("discrete gridworld actions");
+            let agent = DiscreteSac::new(sac_cfg, agent_input_dim(&env), n, 0, &mut rng)
+                .context("building the discrete SAC agent")?;
+            go(env, agent, cfg, &mut rng, job)
+        }
+        EnvName::Pusher => {
+            let env = eatc_pusher::PusherEnv::new(cfg.pusher.clone())?;
+            let agent = Sac::new(cfg.sac.clone(), agent_input_dim(&env), &env.spec().action.clone(), 0, &mut rng)
+                .context("building the SAC agent")?;
+            go(env, agent, cfg, &mut rng, job)
+        }
+        EnvName::Arm => {
+            let env = eatc_arm::ArmEnv::new(cfg.arm.clone())?;
+            let agent = Sac::new(cfg.sac.clone(), agent_input_dim(&env), &env.spec().action.clone(), 0, &mut rng)
+                .context("building the SAC agent")?;
+            go(env, agent, cfg, &mut rng, job)
+        }
+    }
+}
+
+fn go<E, A>(env: E, agent: A, cfg: &RunConfig, rng: &mut eatc_core::Rng, job: Job<'_>) -> Result<Outcome>
+where
+    E: Perturbable + Restore,
+    A: Agent + Persist,
+{
+    let spec = env.spec().clone();
+    let planner = PathPlanner::new(cfg.planner.clone(), &spec.goal, spec.context_dim, spec.goal_tolerance, rng)?;
+    let generator = AdversarialGenerator::new(cfg.envgen.clone(), generator_state_dim(&env), env.perturbation_space(), rng)?;
+    let mut tr = Trainer::new(env, agent, planner, generator, cfg.trainer.clone(), cfg.run.seed);
+    match job {
+        Job::Train { dir, resume, quiet } => {
+            let ls = if resume {
+                let ck = dir
+                    .checkpoint()
+                    .ok_or_else(|| anyhow!("{} has no complete checkpoint to resume from", dir.path().display()))?;
+                let ls = train::load_checkpoint(&ck, &mut tr)?;
+                dir.truncate_metrics(tr.env_steps())?;
+                ls
+            } else {
+                LoopState::default()
+            };
+            Ok(Outcome::Trained(train::run(dir, &mut tr, ls, quiet)?))
+        }
+        Job::Eval { dir, tasks } => {
+            let ck = dir
+                .checkpoint()
+                .ok_or_else(|| anyhow!("{} has no complete checkpoint to evaluate", dir.path().display()))?;
+            train::load_checkpoint(&ck, &mut tr)?;
+            Ok(Outcome::Evaluated(tr.evaluate(tasks).map_err(|e| anyhow!("evaluation failed: {e}"))?))
+        }
+    }
+}
