@@ -1,0 +1,121 @@
+//! The learners behind `eatc-core`'s traits: [`Sac`] and [`DiscreteSac`] are
+//! [`eatc_core::Agent`]s, and all three learners are [`eatc_core::Persist`]
+//! (their checkpoint directories, replay buffer included).
+
+use crate::{DiscreteSac, ReplaySave, Sac, Transition};
+use eatc_core::{ActMode, Agent, Persist, PersistError, Rng, Stats, TrainError};
+use std::path::Path;
+
+fn train_err(e: crate::RlError) -> TrainError {
+    TrainError {
+        component: "agent".into(),
+        message: e.to_string(),
+    }
+}
+
+fn persist_err(dir: &Path, e: crate::RlError) -> PersistError {
+    PersistError::Format {
+        path: dir.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+fn rl_transition<'a>(t: &eatc_core::Transition<'a>) -> Transition<'a> {
+    Transition {
+        obs: t.obs,
+        action: t.action,
+        reward: t.reward,
+        next_obs: t.next_obs,
+        terminated: t.terminated,
+        truncated: t.truncated,
+        goal: &[],
+    }
+}
+
+/// The trainer owns the run's RNG (it is in the trainer's checkpoint); the
+/// learner's own RNG slot in its checkpoint is unused by the trainer.
+fn unused_rng() -> Rng {
+    eatc_core::rng_from_seed(0)
+}
+
+impl Agent for Sac {
+    fn act(&mut self, input: &[f32], mode: ActMode, rng: &mut Rng, action: &mut [f32]) {
+        Sac::act(self, input, mode, rng, action);
+    }
+
+    fn observe(&mut self, t: &eatc_core::Transition<'_>) {
+        self.store(&rl_transition(t));
+    }
+
+    fn train(&mut self, steps: usize, rng: &mut Rng) -> Result<Stats, TrainError> {
+        let mut stats = Stats::default();
+        if !self.learning_started() {
+            return Ok(stats);
+        }
+        let mut last = None;
+        for _ in 0..steps {
+            last = Some(self.update(rng).map_err(train_err)?);
+        }
+        if let Some(s) = last {
+            stats.set("critic_loss", s.critic_loss as f64);
+            stats.set("actor_loss", s.actor_loss as f64);
+            stats.set("alpha", s.alpha as f64);
+            stats.set("entropy", s.entropy as f64);
+            stats.set("q_mean", s.q_mean as f64);
+        }
+        Ok(stats)
+    }
+}
+
+impl Agent for DiscreteSac {
+    fn act(&mut self, input: &[f32], mode: ActMode, rng: &mut Rng, action: &mut [f32]) {
+        DiscreteSac::act(self, input, mode, rng, action);
+    }
+
+    fn observe(&mut self, t: &eatc_core::Transition<'_>) {
+        self.store(&rl_transition(t));
+    }
+
+    fn train(&mut self, steps: usize, rng: &mut Rng) -> Result<Stats, TrainError> {
+        let mut stats = Stats::default();
+        if !self.learning_started() {
+            return Ok(stats);
+        }
+        let mut last = None;
+        for _ in 0..steps {
+            last = Some(self.update(rng).map_err(train_err)?);
+        }
+        if let Some(s) = last {
+            stats.set("critic_loss", s.critic_loss as f64);
+            stats.set("actor_loss", s.actor_loss as f64);
+            stats.set("alpha", s.alpha as f64);
+            stats.set("entropy", s.entropy as f64);
+        }
+        Ok(stats)
+    }
+}
+
+impl Persist for Sac {
+    fn save(&self, dir: &Path) -> Result<(), PersistError> {
+        Sac::save(self, dir, &unused_rng(), ReplaySave::Include).map_err(|e| persist_err(dir, e))
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), PersistError> {
+        let (loaded, _) = Sac::load(dir).map_err(|e| persist_err(dir, e))?;
+        *self = loaded;
+        Ok(())
+    }
+}
+
+impl Persist for DiscreteSac {
+    fn save(&self, dir: &Path) -> Result<(), PersistError> {
+        DiscreteSac::save(self, dir, &unused_rng(), ReplaySave::Include)
+            .map_err(|e| persist_err(dir, e))
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), PersistError> {
+        let (loaded, _) = DiscreteSac::load(dir).map_err(|e| persist_err(dir, e))?;
+        *self = loaded;
+        Ok(())
+    }
+}

@@ -1,0 +1,256 @@
+//! Checkpoint files: the on-disk layout shared by the learners.
+//!
+//! A checkpoint is a directory:
+//!
+//! | file | content |
+//! |---|---|
+//! | `meta.json` | format name and version, the learner's config, dimensions, counters (env steps, updates), α / `log α`, the caller's RNG state (ChaCha8, serde), the replay ring cursor |
+//! | `<net>.safetensors` | each network's weights (`actor`, `critic1`, `critic2`, `critic1_target`, `critic2_target`, `policy`, `value`), PyTorch layout (`[out, in]` weights) |
+//! | `optim.safetensors` | every Adam moment `"<opt>.m.<param>"`, `"<opt>.v.<param>"` |
+//! | `replay.safetensors` | the valid rows of the replay buffer (`obs`, `actions`, `rewards`, `next_obs`, `terminated`, `truncated`, `goals`), unless skipped with [`ReplaySave::Skip`] |
+//!
+//! Everything a resumed run needs to continue bit-exactly (with one thread)
+//! is in there; a missing, truncated or mismatched file is an
+//! [`RlError::Checkpoint`] naming the file and tensor.
+
+use crate::replay::ReplayBuffer;
+use crate::RlError;
+use safetensors::{Dtype, SafeTensors};
+use serde::{de::DeserializeOwned, Serialize};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Whether a checkpoint includes the replay buffer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
+pub enum ReplaySave {
+    /// Save the buffer (the default): a resumed SAC continues on the same data
+    /// and does not dip.
+    #[default]
+    Include,
+    /// Skip it (small checkpoints, e.g. for evaluation only); a resumed run
+    /// starts with an empty buffer.
+    Skip,
+}
+
+struct Blob {
+    shape: Vec<usize>,
+    bytes: Vec<u8>,
+}
+
+impl safetensors::View for &Blob {
+    fn dtype(&self) -> Dtype {
+        Dtype::F32
+    }
+    fn shape(&self) -> &[usize] {
+        &self.shape
+    }
+    fn data(&self) -> std::borrow::Cow<'_, [u8]> {
+        std::borrow::Cow::Borrowed(&self.bytes)
+    }
+    fn data_len(&self) -> usize {
+        self.bytes.len()
+    }
+}
+
+/// Write named `f32` arrays (`name`, shape, data) to a safetensors file.
+pub(crate) fn save_arrays(
+    path: &Path,
+    arrays: &[(String, Vec<usize>, &[f32])],
+) -> Result<(), RlError> {
+    let blobs: Vec<(String, Blob)> = arrays
+        .iter()
+        .map(|(name, shape, data)| {
+            assert_eq!(
+                shape.iter().product::<usize>(),
+                data.len(),
+                "save_arrays: `{name}` shape"
+            );
+            let mut bytes = Vec::with_capacity(data.len() * 4);
+            for v in *data {
+                bytes.extend_from_slice(&v.to_le_bytes());
+            }
+            (
+                name.clone(),
+                Blob {
+                    shape: shape.clone(),
+                    bytes,
+                },
+            )
+        })
+        .collect();
+    let bytes = safetensors::serialize(blobs.iter().map(|(n, b)| (n.as_str(), b)), None)
+        .map_err(|e| RlError::ckpt(path, e.to_string()))?;
+    std::fs::write(path, bytes).map_err(|e| RlError::io(path, e))
+}
+
+/// Named arrays read from a safetensors file.
+pub(crate) struct Arrays {
+    path: PathBuf,
+    map: HashMap<String, (Vec<usize>, Vec<f32>)>,
+}
+
+impl Arrays {
+    /// Read and validate a file (all tensors must be F32).
+    pub(crate) fn load(path: &Path) -> Result<Self, RlError> {
+        let bytes = std::fs::read(path).map_err(|e| RlError::io(path, e))?;
+        let st = SafeTensors::deserialize(&bytes)
+            .map_err(|e| RlError::ckpt(path, format!("not a valid safetensors file: {e}")))?;
+        let mut map = HashMap::new();
+        for (name, view) in st.tensors() {
+            if view.dtype() != Dtype::F32 {
+                return Err(RlError::ckpt(
+                    path,
+                    format!("tensor `{name}` has dtype {:?}, expected F32", view.dtype()),
+                ));
+            }
+            let data = view
+                .data()
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect();
+            map.insert(name, (view.shape().to_vec(), data));
+        }
+        Ok(Arrays {
+            path: path.to_path_buf(),
+            map,
+        })
+    }
+
+    /// Take the tensor `name`, which must have shape `shape`.
+    pub(crate) fn take(&mut self, name: &str, shape: &[usize]) -> Result<Vec<f32>, RlError> {
+        let (s, data) = self
+            .map
+            .remove(name)
+            .ok_or_else(|| RlError::ckpt(&self.path, format!("missing tensor `{name}`")))?;
+        if s != shape {
+            return Err(RlError::ckpt(
+                &self.path,
+                format!("tensor `{name}` has shape {s:?}, expected {shape:?}"),
+            ));
+        }
+        Ok(data)
+    }
+
+    /// Error if tensors remain that nobody took.
+    pub(crate) fn finish(self) -> Result<(), RlError> {
+        let mut left: Vec<_> = self.map.keys().cloned().collect();
+        left.sort();
+        match left.first() {
+            None => Ok(()),
+            Some(name) => Err(RlError::ckpt(
+                &self.path,
+                format!("unexpected tensor `{name}`"),
+            )),
+        }
+    }
+}
+
+/// Write a JSON file.
+pub(crate) fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), RlError> {
+    let text =
+        serde_json::to_string_pretty(value).map_err(|e| RlError::ckpt(path, e.to_string()))?;
+    std::fs::write(path, text).map_err(|e| RlError::io(path, e))
+}
+
+/// Read a JSON file.
+pub(crate) fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, RlError> {
+    let text = std::fs::read_to_string(path).map_err(|e| RlError::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| RlError::ckpt(path, format!("malformed JSON: {e}")))
+}
+
+/// Create the checkpoint directory.
+pub(crate) fn create_dir(dir: &Path) -> Result<(), RlError> {
+    std::fs::create_dir_all(dir).map_err(|e| RlError::io(dir, e))
+}
+
+/// The ring cursor of a saved replay buffer (kept in `meta.json`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+pub(crate) struct ReplayCursor {
+    pub pos: usize,
+    pub len: usize,
+    pub pushed: u64,
+}
+
+/// Save the buffer's valid rows; returns the cursor for `meta.json`.
+pub(crate) fn save_replay(path: &Path, buf: &ReplayBuffer) -> Result<ReplayCursor, RlError> {
+    let (pos, len, pushed) = buf.cursor();
+    let arrays: Vec<(String, Vec<usize>, &[f32])> = buf
+        .arrays()
+        .into_iter()
+        .map(|(n, w, d)| (n.to_string(), vec![len, w], d))
+        .collect();
+    save_arrays(path, &arrays)?;
+    Ok(ReplayCursor { pos, len, pushed })
+}
+
+/// Load rows saved by [`save_replay`] into `buf` (same dimensions, capacity
+/// at least `cursor.len`).
+pub(crate) fn load_replay(
+    path: &Path,
+    cursor: ReplayCursor,
+    buf: &mut ReplayBuffer,
+) -> Result<(), RlError> {
+    if cursor.len > buf.capacity() || cursor.pos >= buf.capacity().max(1) {
+        return Err(RlError::ckpt(
+            path,
+            format!(
+                "replay cursor (pos {}, len {}) does not fit capacity {}",
+                cursor.pos,
+                cursor.len,
+                buf.capacity()
+            ),
+        ));
+    }
+    let mut arrays = Arrays::load(path)?;
+    let widths: Vec<(&'static str, usize)> =
+        buf.arrays().iter().map(|(n, w, _)| (*n, *w)).collect();
+    let mut taken = HashMap::new();
+    for (name, w) in widths {
+        taken.insert(name, arrays.take(name, &[cursor.len, w])?);
+    }
+    arrays.finish()?;
+    buf.restore(cursor.pos, cursor.len, cursor.pushed, |name| {
+        taken.remove(name).unwrap_or_default()
+    });
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Transition;
+
+    #[test]
+    fn replay_round_trips_and_bad_files_are_named_errors() {
+        let dir = std::env::temp_dir().join(format!("eatc-rl-ckpt-{}", std::process::id()));
+        create_dir(&dir).unwrap();
+        let mut buf = ReplayBuffer::new(5, 2, 1, 1);
+        for k in 0..7 {
+            let x = k as f32;
+            buf.push(&Transition {
+                obs: &[x, -x],
+                action: &[0.5 * x],
+                reward: x,
+                next_obs: &[x + 1.0, 0.0],
+                terminated: k == 3,
+                truncated: k == 4,
+                goal: &[2.0 * x],
+            });
+        }
+        let path = dir.join("replay.safetensors");
+        let cur = save_replay(&path, &buf).unwrap();
+        let mut back = ReplayBuffer::new(5, 2, 1, 1);
+        load_replay(&path, cur, &mut back).unwrap();
+        assert_eq!(back, buf);
+        // Mismatched dimensions name the tensor.
+        let mut other = ReplayBuffer::new(5, 3, 1, 1);
+        let e = load_replay(&path, cur, &mut other).unwrap_err().to_string();
+        assert!(e.contains("obs") && e.contains("replay.safetensors"), "{e}");
+        // A truncated file is an error, not a panic.
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+        let e = load_replay(&path, cur, &mut back).unwrap_err().to_string();
+        assert!(e.contains("replay.safetensors"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

@@ -1,0 +1,82 @@
+//! Pieces shared by the learners.
+
+use crate::RlError;
+
+/// How a policy acts: `Explore` samples (uniformly random during SAC's
+/// warm-up), `Deterministic` takes `tanh(μ)` for SAC, the mean for a Gaussian
+/// A2C policy, the arg-max for categorical policies (evaluation). The type is
+/// `eatc-core`'s, so the learners plug into the trainer's traits directly.
+pub use eatc_core::ActMode;
+
+/// Run two closures, in parallel when `par` (on the current rayon pool),
+/// else one after the other. The results do not depend on `par`.
+pub(crate) fn join<A, B, RA, RB>(par: bool, a: A, b: B) -> (RA, RB)
+where
+    A: FnOnce() -> RA + Send,
+    B: FnOnce() -> RB + Send,
+    RA: Send,
+    RB: Send,
+{
+    if par {
+        rayon::join(a, b)
+    } else {
+        let ra = a();
+        (ra, b())
+    }
+}
+
+/// A pool of `threads` workers, or `None` for one thread.
+pub(crate) fn make_pool(threads: usize) -> Result<Option<rayon::ThreadPool>, RlError> {
+    if threads <= 1 {
+        return Ok(None);
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map(Some)
+        .map_err(|e| RlError::Config {
+            field: "threads",
+            value: format!("{threads} ({e})"),
+            reason: "could not start the thread pool",
+        })
+}
+
+/// The NaN guard on a loss value.
+pub(crate) fn guard(
+    learner: &'static str,
+    what: &'static str,
+    value: f32,
+    step: u64,
+) -> Result<(), RlError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(RlError::NonFiniteLoss {
+            learner,
+            what,
+            value,
+            step,
+        })
+    }
+}
+
+/// The NaN guard on parameters after an optimiser step.
+pub(crate) fn guard_param(
+    learner: &'static str,
+    bad: Option<String>,
+    step: u64,
+) -> Result<(), RlError> {
+    match bad {
+        None => Ok(()),
+        Some(name) => Err(RlError::NonFiniteParam {
+            learner,
+            name,
+            step,
+        }),
+    }
+}
+
+/// Map an `eatc-tensor` file error into a checkpoint error.
+pub(crate) fn tensor_err(path: &std::path::Path, e: eatc_tensor::TensorError) -> RlError {
+    RlError::ckpt(path, e.to_string())
+}
