@@ -3,15 +3,30 @@
 //! Benchmarks live next to the code they measure, as examples named
 //! `bench_<name>` in the crate that owns the code; `cargo xtask bench <name>`
 //! builds them in release mode and forwards the remaining arguments. Each
-//! prints its figure as one JSON line, last (SPEC §8).
+//! prints its figure as one JSON line, last (SPEC §8); `cargo xtask bench all`
+//! runs them all into `target/bench/summary.json`.
+//!
+//! Experiments: `cargo xtask sweep experiments/F.toml` runs a sweep of
+//! methods × benchmarks × seeds ([`spec`], [`sweep`]), `--emit slurm` writes a
+//! job-array script instead ([`slurm`]), and `cargo xtask report runs/<sweep>`
+//! aggregates it ([`report`]). See `docs/EXPERIMENTS.md`.
 #![allow(clippy::print_stdout, reason = "xtask is a command-line tool")]
 
+mod bench_all;
+mod report;
+mod slurm;
+mod spec;
+mod sweep;
+#[cfg(test)]
+mod testutil;
+
 use anyhow::{bail, Context, Result};
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Benchmarks: (name, package, example, what it measures).
-const BENCHES: &[(&str, &str, &str, &str)] = &[
+const BENCHES: &[bench_all::Bench] = &[
     (
         "gemm",
         "eatc-tensor",
@@ -63,8 +78,10 @@ enum Cmd {
     Ci,
     /// Run a benchmark (`cargo xtask bench --list` lists them); extra
     /// arguments go to the benchmark, e.g. `cargo xtask bench mlp-step --variant grid`.
+    /// `cargo xtask bench all` runs every benchmark and writes
+    /// `target/bench/summary.json` and `target/bench/summary.md`.
     Bench {
-        /// Benchmark name.
+        /// Benchmark name, or `all`.
         name: Option<String>,
         /// List the benchmarks.
         #[arg(long)]
@@ -73,6 +90,168 @@ enum Cmd {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
+    /// Run a sweep file (methods × benchmarks × seeds), N runs at a time,
+    /// into `runs/<sweep>/<method>/<benchmark>/seed-<s>/`. Finished runs are
+    /// skipped, interrupted ones resumed from their checkpoint.
+    Sweep {
+        /// The sweep file, e.g. `experiments/fig3a-pusher-small.toml`.
+        file: PathBuf,
+        /// Runs at once (default: the number of cores / the sweep's `threads`).
+        #[arg(long, short)]
+        jobs: Option<usize>,
+        /// Write a scheduler script instead of running.
+        #[arg(long, value_enum)]
+        emit: Option<Emit>,
+        /// Where `--emit slurm` writes the script (default
+        /// `runs/<sweep>/slurm/<sweep>.sbatch`).
+        #[arg(long)]
+        script: Option<PathBuf>,
+        /// The `eatc` binary (default: `target/release/eatc`, built first).
+        #[arg(long)]
+        eatc: Option<PathBuf>,
+        /// Root of the run folders.
+        #[arg(long, default_value = "runs")]
+        runs_dir: PathBuf,
+        /// Validate and list the runs with their state and command; run nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Do not build `eatc` first (use the existing binary).
+        #[arg(long)]
+        no_build: bool,
+    },
+    /// Aggregate a sweep folder: mean ± std over seeds as Markdown tables and
+    /// PNG/SVG figures in `runs/<sweep>/report/`.
+    Report {
+        /// The sweep folder, e.g. `runs/fig3a-pusher-small`.
+        dir: PathBuf,
+        /// Also use runs without `summary.json` (partial curves).
+        #[arg(long)]
+        include_unfinished: bool,
+        /// Output folder (default `<dir>/report`), e.g. `docs/results/<sweep>`
+        /// for results to commit.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// Scheduler scripts `sweep --emit` can write.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Emit {
+    /// An `sbatch` job array, one task per run.
+    Slurm,
+}
+
+/// The workspace root (xtask lives in `<root>/xtask`).
+fn workspace_root() -> PathBuf {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    manifest.parent().unwrap_or(manifest).to_path_buf()
+}
+
+/// `target/release/eatc` under `CARGO_TARGET_DIR` (or `<root>/target`).
+fn default_eatc(root: &Path) -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .map(|t| if t.is_absolute() { t } else { root.join(t) })
+        .unwrap_or_else(|| root.join("target"));
+    target.join("release").join("eatc")
+}
+
+fn absolute(p: &Path) -> Result<PathBuf> {
+    if p.is_absolute() {
+        Ok(p.to_path_buf())
+    } else {
+        Ok(std::env::current_dir()?.join(p))
+    }
+}
+
+fn cmd_sweep(
+    file: &Path,
+    jobs: Option<usize>,
+    emit: Option<Emit>,
+    script: Option<PathBuf>,
+    eatc: Option<PathBuf>,
+    runs_dir: &Path,
+    dry_run: bool,
+    no_build: bool,
+) -> Result<()> {
+    let root = workspace_root();
+    // validation first: nothing runs on a bad sweep file
+    let sw = spec::Sweep::load(file)?;
+    let runs_dir = absolute(runs_dir)?;
+    let sdir = sweep::sweep_dir(&runs_dir, &sw);
+    if dry_run {
+        print!("{}", sweep::plan_text(&sw, &runs_dir));
+        return Ok(());
+    }
+    if let Some(Emit::Slurm) = emit {
+        let eatc = match eatc {
+            Some(e) => absolute(&e)?,
+            None => default_eatc(&root),
+        };
+        sweep::record_spec(&sdir, &sw)?;
+        let path = match script {
+            Some(p) => p,
+            None => sdir.join("slurm").join(format!("{}.sbatch", sw.name)),
+        };
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        std::fs::write(&path, slurm::script(&sw, &sdir, &eatc, &root))
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!(
+            "wrote {} ({} array tasks, {} cpus each); submit with: sbatch {}",
+            path.display(),
+            sw.runs().len(),
+            slurm::cpus(&sw),
+            path.display()
+        );
+        return Ok(());
+    }
+    let eatc = match eatc {
+        Some(e) => absolute(&e)?,
+        None => {
+            let exe = default_eatc(&root);
+            if !no_build {
+                let mut b = cargo();
+                b.args(["build", "--release", "-p", "eatc"])
+                    .current_dir(&root);
+                run(b)?;
+            }
+            exe
+        }
+    };
+    if !eatc.is_file() {
+        bail!(
+            "the eatc binary {} does not exist (build it or pass --eatc)",
+            eatc.display()
+        );
+    }
+    // default: as many runs as the cores hold at `threads` each
+    let jobs = jobs
+        .unwrap_or_else(|| {
+            let cores = std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1);
+            cores / sw.threads.max(1)
+        })
+        .max(1);
+    let runner = sweep::ProcessRunner { exe: eatc };
+    let res = sweep::execute(
+        &sw,
+        &runs_dir,
+        &runner,
+        &sweep::ExecOptions {
+            jobs,
+            progress: true,
+        },
+    )?;
+    eprint!("{}", sweep::summary_text(&sw, &res));
+    let failed = res.failed().len();
+    if failed > 0 {
+        bail!("{failed} run(s) of sweep {} failed (logs above)", sw.name);
+    }
+    eprintln!("report: cargo xtask report {}", sdir.display());
+    Ok(())
 }
 
 fn cargo() -> Command {
@@ -114,14 +293,72 @@ fn main() -> Result<()> {
             test.args(["test", "--workspace"]);
             run(test)
         }
+        Cmd::Sweep {
+            file,
+            jobs,
+            emit,
+            script,
+            eatc,
+            runs_dir,
+            dry_run,
+            no_build,
+        } => cmd_sweep(
+            &file, jobs, emit, script, eatc, &runs_dir, dry_run, no_build,
+        ),
+        Cmd::Report {
+            dir,
+            include_unfinished,
+            out,
+        } => {
+            let files = report::generate(&dir, out.as_deref(), include_unfinished)?;
+            for t in &files.tables {
+                println!("## {}\n\n{}", t.title, t.markdown());
+            }
+            println!(
+                "wrote {} ({} tables, {} figures as PNG and SVG; index README.md)",
+                files.dir.display(),
+                files.tables.len(),
+                files.figures.len()
+            );
+            Ok(())
+        }
         Cmd::Bench { name, list, args } => {
             if list || name.is_none() {
                 for (n, _, _, what) in BENCHES {
                     println!("{n:12} {what}");
                 }
+                println!(
+                    "{:12} every benchmark above, summary in target/bench/",
+                    "all"
+                );
                 return Ok(());
             }
             let name = name.unwrap_or_default();
+            if name == "all" {
+                let root = workspace_root();
+                let results = bench_all::run_all(BENCHES, || {
+                    let mut c = cargo();
+                    c.current_dir(&root);
+                    c
+                });
+                let dir = root.join("target").join("bench");
+                bench_all::write(&results, &root, &dir)?;
+                print!("{}", bench_all::markdown(&results));
+                println!(
+                    "wrote {} and {}",
+                    dir.join("summary.json").display(),
+                    dir.join("summary.md").display()
+                );
+                let failed: Vec<_> = results
+                    .iter()
+                    .filter(|r| r.result.is_err())
+                    .map(|r| r.name.as_str())
+                    .collect();
+                if !failed.is_empty() {
+                    bail!("benchmarks failed: {}", failed.join(", "));
+                }
+                return Ok(());
+            }
             let Some((_, pkg, example, _)) = BENCHES.iter().find(|b| b.0 == name) else {
                 let names: Vec<_> = BENCHES.iter().map(|b| b.0).collect();
                 bail!("unknown benchmark `{name}`; known: {}", names.join(", "));
