@@ -16,7 +16,12 @@ pub struct EnvGenConfig {
 
 impl Default for EnvGenConfig {
     fn default() -> Self {
-        EnvGenConfig { a2c: A2cConfig { gamma: 0.9, ..A2cConfig::default() } }
+        EnvGenConfig {
+            a2c: A2cConfig {
+                gamma: 0.9,
+                ..A2cConfig::default()
+            },
+        }
     }
 }
 
@@ -49,9 +54,20 @@ pub struct AdversarialGenerator {
 impl AdversarialGenerator {
     /// A generator observing `state_dim` values (see
     /// [`eatc_core::trainer::generator_state_dim`]) and acting in `space`.
-    pub fn new(cfg: EnvGenConfig, state_dim: usize, space: &Space, rng: &mut Rng) -> Result<Self, EnvGenError> {
+    pub fn new(
+        cfg: EnvGenConfig,
+        state_dim: usize,
+        space: &Space,
+        rng: &mut Rng,
+    ) -> Result<Self, EnvGenError> {
         let a2c = A2c::new(cfg.a2c, state_dim, PolicyKind::from_space(space), rng)?;
-        Ok(AdversarialGenerator { a2c, state_dim, pending: None, steps: 0, return_sum: 0.0 })
+        Ok(AdversarialGenerator {
+            a2c,
+            state_dim,
+            pending: None,
+            steps: 0,
+            return_sum: 0.0,
+        })
     }
 
     /// The underlying learner.
@@ -66,7 +82,9 @@ impl AdversarialGenerator {
         let r = p.reward.unwrap_or(0.0);
         match next {
             Some(n) => self.a2c.record(&p.state, &p.action, r, n, false, false),
-            None => self.a2c.record(&p.state, &p.action, r, &p.state, true, false),
+            None => self
+                .a2c
+                .record(&p.state, &p.action, r, &p.state, true, false),
         }
         self.steps += 1;
         self.return_sum += r;
@@ -80,7 +98,11 @@ impl EnvGenerator for AdversarialGenerator {
             self.flush(Some(state));
         }
         self.a2c.act(state, mode, rng, b);
-        self.pending = Some(Pending { state: state.to_vec(), action: b.to_vec(), reward: None });
+        self.pending = Some(Pending {
+            state: state.to_vec(),
+            action: b.to_vec(),
+            reward: None,
+        });
     }
 
     fn reward(&mut self, r_e: f32, last: bool) {
@@ -97,12 +119,18 @@ impl EnvGenerator for AdversarialGenerator {
         if self.a2c.recorded() == 0 {
             return Ok(stats);
         }
-        let s = self.a2c.update().map_err(|e| TrainError { component: "envgen".into(), message: e.to_string() })?;
+        let s = self.a2c.update().map_err(|e| TrainError {
+            component: "envgen".into(),
+            message: e.to_string(),
+        })?;
         stats.set("policy_loss", s.policy_loss as f64);
         stats.set("value_loss", s.value_loss as f64);
         stats.set("entropy", s.entropy as f64);
         stats.set("steps", self.steps as f64);
-        stats.set("mean_reward", (self.return_sum / self.steps.max(1) as f32) as f64);
+        stats.set(
+            "mean_reward",
+            (self.return_sum / self.steps.max(1) as f32) as f64,
+        );
         self.steps = 0;
         self.return_sum = 0.0;
         Ok(stats)
@@ -119,27 +147,51 @@ struct Saved {
 
 impl Persist for AdversarialGenerator {
     fn save(&self, dir: &Path) -> Result<(), PersistError> {
-        let fmt = |e: &dyn std::fmt::Display| PersistError::Format { path: dir.display().to_string(), message: e.to_string() };
+        let fmt = |e: &dyn std::fmt::Display| PersistError::Format {
+            path: dir.display().to_string(),
+            message: e.to_string(),
+        };
         // the learner's own RNG slot is unused (the trainer owns the RNG)
-        self.a2c.save(dir, &eatc_core::rng_from_seed(0)).map_err(|e| fmt(&e))?;
-        let saved = Saved { state_dim: self.state_dim, pending: self.pending.clone(), steps: self.steps, return_sum: self.return_sum };
+        self.a2c
+            .save(dir, &eatc_core::rng_from_seed(0))
+            .map_err(|e| fmt(&e))?;
+        let saved = Saved {
+            state_dim: self.state_dim,
+            pending: self.pending.clone(),
+            steps: self.steps,
+            return_sum: self.return_sum,
+        };
         let path = dir.join("generator.json");
         let text = serde_json::to_string(&saved).map_err(|e| fmt(&e))?;
-        std::fs::write(&path, text).map_err(|source| PersistError::Io { path: path.display().to_string(), source })
+        std::fs::write(&path, text).map_err(|source| PersistError::Io {
+            path: path.display().to_string(),
+            source,
+        })
     }
 
     fn load(&mut self, dir: &Path) -> Result<(), PersistError> {
         let path = dir.join("generator.json");
-        let text = std::fs::read_to_string(&path).map_err(|source| PersistError::Io { path: path.display().to_string(), source })?;
-        let saved: Saved = serde_json::from_str(&text)
-            .map_err(|e| PersistError::Format { path: path.display().to_string(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(&path).map_err(|source| PersistError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let saved: Saved = serde_json::from_str(&text).map_err(|e| PersistError::Format {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
         if saved.state_dim != self.state_dim {
             return Err(PersistError::Format {
                 path: path.display().to_string(),
-                message: format!("generator state dimension {} != {}", saved.state_dim, self.state_dim),
+                message: format!(
+                    "generator state dimension {} != {}",
+                    saved.state_dim, self.state_dim
+                ),
             });
         }
-        let (a2c, _) = A2c::load(dir).map_err(|e| PersistError::Format { path: dir.display().to_string(), message: e.to_string() })?;
+        let (a2c, _) = A2c::load(dir).map_err(|e| PersistError::Format {
+            path: dir.display().to_string(),
+            message: e.to_string(),
+        })?;
         self.a2c = a2c;
         self.pending = saved.pending;
         self.steps = saved.steps;
@@ -159,8 +211,14 @@ mod tests {
     #[test]
     fn learns_to_make_the_agent_fail() {
         let mut rng = eatc_core::rng_from_seed(4);
-        let cfg = EnvGenConfig { a2c: A2cConfig { lr: 3e-3, ..EnvGenConfig::default().a2c } };
-        let mut eg = AdversarialGenerator::new(cfg, 3, &Space::uniform_box(1, -1.0, 1.0), &mut rng).unwrap();
+        let cfg = EnvGenConfig {
+            a2c: A2cConfig {
+                lr: 3e-3,
+                ..EnvGenConfig::default().a2c
+            },
+        };
+        let mut eg =
+            AdversarialGenerator::new(cfg, 3, &Space::uniform_box(1, -1.0, 1.0), &mut rng).unwrap();
         let mut b = [0.0f32];
         let mean_b = |eg: &mut AdversarialGenerator, rng: &mut Rng| {
             let mut b = [0.0f32];
@@ -179,13 +237,18 @@ mod tests {
             eg.train(&mut rng).unwrap();
         }
         let after = mean_b(&mut eg, &mut rng);
-        assert!(after > before + 0.2 && after > 0.1, "mean proposal {before} -> {after}");
+        assert!(
+            after > before + 0.2 && after > 0.1,
+            "mean proposal {before} -> {after}"
+        );
     }
 
     #[test]
     fn categorical_generator_for_discrete_spaces() {
         let mut rng = eatc_core::rng_from_seed(1);
-        let mut eg = AdversarialGenerator::new(EnvGenConfig::default(), 4, &Space::Discrete(125), &mut rng).unwrap();
+        let mut eg =
+            AdversarialGenerator::new(EnvGenConfig::default(), 4, &Space::Discrete(125), &mut rng)
+                .unwrap();
         let mut b = [0.0f32];
         for _ in 0..20 {
             eg.propose(&[0.1, 0.2, 0.3, 0.4], ActMode::Explore, &mut rng, &mut b);
@@ -201,7 +264,8 @@ mod tests {
     fn checkpoint_round_trip() {
         let mut rng = eatc_core::rng_from_seed(2);
         let space = Space::uniform_box(2, -1.0, 1.0);
-        let mut eg = AdversarialGenerator::new(EnvGenConfig::default(), 3, &space, &mut rng).unwrap();
+        let mut eg =
+            AdversarialGenerator::new(EnvGenConfig::default(), 3, &space, &mut rng).unwrap();
         let mut b = [0.0f32; 2];
         eg.propose(&[0.0, 0.1, 0.2], ActMode::Explore, &mut rng, &mut b);
         eg.reward(-1.0, true);
@@ -209,13 +273,23 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("eatc-envgen-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         eg.save(&dir).unwrap();
-        let mut other = AdversarialGenerator::new(EnvGenConfig::default(), 3, &space, &mut eatc_core::rng_from_seed(9)).unwrap();
+        let mut other = AdversarialGenerator::new(
+            EnvGenConfig::default(),
+            3,
+            &space,
+            &mut eatc_core::rng_from_seed(9),
+        )
+        .unwrap();
         other.load(&dir).unwrap();
         let (mut b1, mut b2) = ([0.0f32; 2], [0.0f32; 2]);
         eg.propose(&[0.3, 0.1, 0.2], ActMode::Deterministic, &mut rng, &mut b1);
         other.propose(&[0.3, 0.1, 0.2], ActMode::Deterministic, &mut rng, &mut b2);
         assert_eq!(b1, b2);
-        let mut wrong = AdversarialGenerator::new(EnvGenConfig::default(), 5, &space, &mut rng).unwrap();
-        assert!(wrong.load(&dir).is_err(), "a mismatched checkpoint is an error");
+        let mut wrong =
+            AdversarialGenerator::new(EnvGenConfig::default(), 5, &space, &mut rng).unwrap();
+        assert!(
+            wrong.load(&dir).is_err(),
+            "a mismatched checkpoint is an error"
+        );
     }
 }

@@ -1,8 +1,13 @@
 //! [`PathPlanner`]: π_p and c_φ on eatc-tensor.
 
 use crate::PlannerConfig;
-use eatc_core::{ActMode, MidpointSample, Persist, PersistError, Planner, Rng, SegmentRecord, Space, Stats, TrainError};
-use eatc_tensor::{Activation, Adam, AdamConfig, Graph, Mlp, ParamId, ParamStore, SaveLayout, Threads};
+use eatc_core::{
+    ActMode, MidpointSample, Persist, PersistError, Planner, Rng, SegmentRecord, Space, Stats,
+    TrainError,
+};
+use eatc_tensor::{
+    Activation, Adam, AdamConfig, Graph, Mlp, ParamId, ParamStore, SaveLayout, Threads,
+};
 use rand::Rng as _;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
@@ -53,7 +58,10 @@ pub struct PathPlanner {
 
 impl std::fmt::Debug for PathPlanner {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("PathPlanner").field("cfg", &self.cfg).field("book", &self.book).finish_non_exhaustive()
+        f.debug_struct("PathPlanner")
+            .field("cfg", &self.cfg)
+            .field("book", &self.book)
+            .finish_non_exhaustive()
     }
 }
 
@@ -61,15 +69,26 @@ impl PathPlanner {
     /// A planner for goals in `goal_space` (a finite box), environment
     /// contexts of `ctx_dim` values and goal tolerance `eps` (for the
     /// Euclidean prior).
-    pub fn new(cfg: PlannerConfig, goal_space: &Space, ctx_dim: usize, eps: f32, rng: &mut Rng) -> Result<Self, PlannerError> {
+    pub fn new(
+        cfg: PlannerConfig,
+        goal_space: &Space,
+        ctx_dim: usize,
+        eps: f32,
+        rng: &mut Rng,
+    ) -> Result<Self, PlannerError> {
         let Some((low, high)) = goal_space.bounds() else {
             return Err(PlannerError::GoalSpace(format!("{goal_space:?}")));
         };
-        if low.iter().chain(high).any(|v| !v.is_finite()) || low.iter().zip(high).any(|(l, h)| h <= l) {
+        if low.iter().chain(high).any(|v| !v.is_finite())
+            || low.iter().zip(high).any(|(l, h)| h <= l)
+        {
             return Err(PlannerError::GoalSpace(format!("{goal_space:?}")));
         }
         if cfg.hidden.is_empty() || cfg.hidden.contains(&0) {
-            return Err(PlannerError::Config(format!("planner.hidden = {:?} (non-empty, no zero)", cfg.hidden)));
+            return Err(PlannerError::Config(format!(
+                "planner.hidden = {:?} (non-empty, no zero)",
+                cfg.hidden
+            )));
         }
         if cfg.min_log_std > cfg.max_log_std {
             return Err(PlannerError::Config(format!(
@@ -86,17 +105,43 @@ impl PathPlanner {
             s
         };
         let mut pi = ParamStore::new();
-        let pi_net = Mlp::with_activations(&mut pi, "planner.policy", &sizes(gd), Activation::Relu, Activation::Identity, rng);
+        let pi_net = Mlp::with_activations(
+            &mut pi,
+            "planner.policy",
+            &sizes(gd),
+            Activation::Relu,
+            Activation::Identity,
+            rng,
+        );
         // start close to the geometric midpoint: shrink the last layer
         let last = pi_net.layers()[pi_net.layers().len() - 1];
-        pi.value_mut(last.weight).iter_mut().for_each(|w| *w *= 0.01);
+        pi.value_mut(last.weight)
+            .iter_mut()
+            .for_each(|w| *w *= 0.01);
         pi.value_mut(last.bias).fill(0.0);
-        let log_std = pi.add("planner.log_std", 1, gd, SaveLayout::Vector, &vec![cfg.init_log_std; gd]);
+        let log_std = pi.add(
+            "planner.log_std",
+            1,
+            gd,
+            SaveLayout::Vector,
+            &vec![cfg.init_log_std; gd],
+        );
         let pi_opt = Adam::new(&pi, AdamConfig::with_lr(cfg.lr));
         let mut cost = ParamStore::new();
-        let cost_net = Mlp::with_activations(&mut cost, "planner.cost", &sizes(1), Activation::Relu, Activation::Identity, rng);
+        let cost_net = Mlp::with_activations(
+            &mut cost,
+            "planner.cost",
+            &sizes(1),
+            Activation::Relu,
+            Activation::Identity,
+            rng,
+        );
         let cost_opt = Adam::new(&cost, AdamConfig::with_lr(cfg.cost_lr));
-        let steps_per_unit = if cfg.prior_steps_per_unit > 0.0 { cfg.prior_steps_per_unit } else { 1.0 / eps.max(1e-6) };
+        let steps_per_unit = if cfg.prior_steps_per_unit > 0.0 {
+            cfg.prior_steps_per_unit
+        } else {
+            1.0 / eps.max(1e-6)
+        };
         Ok(PathPlanner {
             low: low.to_vec(),
             high: high.to_vec(),
@@ -138,7 +183,11 @@ impl PathPlanner {
     }
 
     fn clamped_log_std(&self) -> Vec<f32> {
-        self.pi.value(self.log_std).iter().map(|v| v.clamp(self.cfg.min_log_std, self.cfg.max_log_std)).collect()
+        self.pi
+            .value(self.log_std)
+            .iter()
+            .map(|v| v.clamp(self.cfg.min_log_std, self.cfg.max_log_std))
+            .collect()
     }
 
     /// Mean log-std of the policy (for logging).
@@ -152,7 +201,11 @@ impl PathPlanner {
         self.book.cost_updates > 0
     }
 
-    fn train_policy(&mut self, mids: &[MidpointSample], stats: &mut Stats) -> Result<(), TrainError> {
+    fn train_policy(
+        &mut self,
+        mids: &[MidpointSample],
+        stats: &mut Stats,
+    ) -> Result<(), TrainError> {
         let gd = self.gd();
         let n = mids.len();
         let depth = mids.iter().map(|m| m.layer).max().unwrap_or(0);
@@ -160,10 +213,17 @@ impl PathPlanner {
             self.book.baselines.resize(depth + 1, None);
         }
         // advantages against the per-layer running mean (before updating it)
-        let mut adv: Vec<f32> = mids.iter().map(|m| m.cost - self.book.baselines[m.layer].unwrap_or(m.cost)).collect();
+        let mut adv: Vec<f32> = mids
+            .iter()
+            .map(|m| m.cost - self.book.baselines[m.layer].unwrap_or(m.cost))
+            .collect();
         let mean = adv.iter().sum::<f32>() / n as f32;
         let var = adv.iter().map(|a| (a - mean) * (a - mean)).sum::<f32>() / n as f32;
-        let scale = if n > 1 && var.sqrt() > 1e-6 { var.sqrt() } else { mids.iter().map(|m| m.cost.abs()).fold(1.0, f32::max) };
+        let scale = if n > 1 && var.sqrt() > 1e-6 {
+            var.sqrt()
+        } else {
+            mids.iter().map(|m| m.cost.abs()).fold(1.0, f32::max)
+        };
         adv.iter_mut().for_each(|a| *a /= scale);
         for m in mids {
             let d = self.cfg.baseline_decay;
@@ -215,7 +275,12 @@ impl PathPlanner {
         Ok(())
     }
 
-    fn train_cost(&mut self, segs: &[SegmentRecord], rng: &mut Rng, stats: &mut Stats) -> Result<(), TrainError> {
+    fn train_cost(
+        &mut self,
+        segs: &[SegmentRecord],
+        rng: &mut Rng,
+        stats: &mut Stats,
+    ) -> Result<(), TrainError> {
         let n = self.cfg.cost_batch.min(segs.len()).max(1);
         let mut loss_v = 0.0;
         for _ in 0..self.cfg.cost_steps {
@@ -248,7 +313,15 @@ impl PathPlanner {
 }
 
 impl Planner for PathPlanner {
-    fn propose(&mut self, a: &[f32], b: &[f32], ctx: &[f32], mode: ActMode, rng: &mut Rng, out: &mut [f32]) {
+    fn propose(
+        &mut self,
+        a: &[f32],
+        b: &[f32],
+        ctx: &[f32],
+        mode: ActMode,
+        rng: &mut Rng,
+        out: &mut [f32],
+    ) {
         let gd = self.gd();
         let mut x = std::mem::take(&mut self.feats);
         x.clear();
@@ -283,7 +356,12 @@ impl Planner for PathPlanner {
         g.scalar(pred).clamp(0.0, 30.0).exp_m1()
     }
 
-    fn train(&mut self, midpoints: &[MidpointSample], segments: &[SegmentRecord], rng: &mut Rng) -> Result<Stats, TrainError> {
+    fn train(
+        &mut self,
+        midpoints: &[MidpointSample],
+        segments: &[SegmentRecord],
+        rng: &mut Rng,
+    ) -> Result<Stats, TrainError> {
         let mut stats = Stats::default();
         if !midpoints.is_empty() {
             self.train_policy(midpoints, &mut stats)?;
@@ -301,37 +379,64 @@ fn check(what: &str, v: f32, step: u64) -> Result<(), TrainError> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(TrainError { component: "planner".into(), message: format!("{what} is {v} at update {step}") })
+        Err(TrainError {
+            component: "planner".into(),
+            message: format!("{what} is {v} at update {step}"),
+        })
     }
 }
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> PersistError {
-    PersistError::Format { path: path.display().to_string(), message: e.to_string() }
+    PersistError::Format {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
 }
 
 impl Persist for PathPlanner {
     fn save(&self, dir: &Path) -> Result<(), PersistError> {
         let f = |n: &str| dir.join(n);
-        self.pi.save(f("policy.safetensors")).map_err(|e| io_err(&f("policy.safetensors"), e))?;
-        self.cost.save(f("cost.safetensors")).map_err(|e| io_err(&f("cost.safetensors"), e))?;
-        self.pi_opt.save_state(f("policy_adam.safetensors")).map_err(|e| io_err(&f("policy_adam.safetensors"), e))?;
-        self.cost_opt.save_state(f("cost_adam.safetensors")).map_err(|e| io_err(&f("cost_adam.safetensors"), e))?;
+        self.pi
+            .save(f("policy.safetensors"))
+            .map_err(|e| io_err(&f("policy.safetensors"), e))?;
+        self.cost
+            .save(f("cost.safetensors"))
+            .map_err(|e| io_err(&f("cost.safetensors"), e))?;
+        self.pi_opt
+            .save_state(f("policy_adam.safetensors"))
+            .map_err(|e| io_err(&f("policy_adam.safetensors"), e))?;
+        self.cost_opt
+            .save_state(f("cost_adam.safetensors"))
+            .map_err(|e| io_err(&f("cost_adam.safetensors"), e))?;
         let text = serde_json::to_string(&self.book).map_err(|e| io_err(&f("planner.json"), e))?;
-        std::fs::write(f("planner.json"), text).map_err(|source| PersistError::Io { path: f("planner.json").display().to_string(), source })
+        std::fs::write(f("planner.json"), text).map_err(|source| PersistError::Io {
+            path: f("planner.json").display().to_string(),
+            source,
+        })
     }
 
     fn load(&mut self, dir: &Path) -> Result<(), PersistError> {
         let f = |n: &str| dir.join(n);
-        let text = std::fs::read_to_string(f("planner.json"))
-            .map_err(|source| PersistError::Io { path: f("planner.json").display().to_string(), source })?;
-        let book: Bookkeeping = serde_json::from_str(&text).map_err(|e| io_err(&f("planner.json"), e))?;
+        let text =
+            std::fs::read_to_string(f("planner.json")).map_err(|source| PersistError::Io {
+                path: f("planner.json").display().to_string(),
+                source,
+            })?;
+        let book: Bookkeeping =
+            serde_json::from_str(&text).map_err(|e| io_err(&f("planner.json"), e))?;
         // load into copies first so that a corrupt file changes nothing
         let (mut pi, mut cost) = (self.pi.clone_values(), self.cost.clone_values());
         let (mut pi_opt, mut cost_opt) = (self.pi_opt.clone(), self.cost_opt.clone());
-        pi.load(f("policy.safetensors")).map_err(|e| io_err(&f("policy.safetensors"), e))?;
-        cost.load(f("cost.safetensors")).map_err(|e| io_err(&f("cost.safetensors"), e))?;
-        pi_opt.load_state(f("policy_adam.safetensors")).map_err(|e| io_err(&f("policy_adam.safetensors"), e))?;
-        cost_opt.load_state(f("cost_adam.safetensors")).map_err(|e| io_err(&f("cost_adam.safetensors"), e))?;
+        pi.load(f("policy.safetensors"))
+            .map_err(|e| io_err(&f("policy.safetensors"), e))?;
+        cost.load(f("cost.safetensors"))
+            .map_err(|e| io_err(&f("cost.safetensors"), e))?;
+        pi_opt
+            .load_state(f("policy_adam.safetensors"))
+            .map_err(|e| io_err(&f("policy_adam.safetensors"), e))?;
+        cost_opt
+            .load_state(f("cost_adam.safetensors"))
+            .map_err(|e| io_err(&f("cost_adam.safetensors"), e))?;
         self.pi = pi;
         self.cost = cost;
         self.pi_opt = pi_opt;
@@ -347,7 +452,17 @@ mod tests {
 
     fn planner(seed: u64) -> (PathPlanner, Rng) {
         let mut rng = eatc_core::rng_from_seed(seed);
-        let p = PathPlanner::new(PlannerConfig { lr: 3e-3, ..Default::default() }, &Space::uniform_box(2, 0.0, 1.0), 1, 0.05, &mut rng).unwrap();
+        let p = PathPlanner::new(
+            PlannerConfig {
+                lr: 3e-3,
+                ..Default::default()
+            },
+            &Space::uniform_box(2, 0.0, 1.0),
+            1,
+            0.05,
+            &mut rng,
+        )
+        .unwrap();
         (p, rng)
     }
 
@@ -367,13 +482,23 @@ mod tests {
             for _ in 0..16 {
                 let mut g = [0.0; 2];
                 p.propose(&a, &b, &ctx, ActMode::Explore, &mut rng, &mut g);
-                mids.push(MidpointSample { a: a.to_vec(), b: b.to_vec(), ctx: ctx.to_vec(), sample: g.to_vec(), layer: 1, cost: cost(&g) });
+                mids.push(MidpointSample {
+                    a: a.to_vec(),
+                    b: b.to_vec(),
+                    ctx: ctx.to_vec(),
+                    sample: g.to_vec(),
+                    layer: 1,
+                    cost: cost(&g),
+                });
             }
             p.train(&mids, &[], &mut rng).unwrap();
         }
         p.propose(&a, &b, &ctx, ActMode::Deterministic, &mut rng, &mut det);
         let after = cost(&det);
-        assert!(after < 0.5 * before, "cost {before} -> {after} (mean {det:?})");
+        assert!(
+            after < 0.5 * before,
+            "cost {before} -> {after} (mean {det:?})"
+        );
     }
 
     #[test]
@@ -384,22 +509,45 @@ mod tests {
         for _ in 0..512 {
             let s = [rng.random::<f32>(), rng.random::<f32>()];
             let e = [rng.random::<f32>(), rng.random::<f32>()];
-            segs.push(SegmentRecord { start: s.to_vec(), end: e.to_vec(), ctx: vec![0.0], cost: 50.0 * (s[0] - e[0]).abs() + 5.0, success: true, layer: 1 });
+            segs.push(SegmentRecord {
+                start: s.to_vec(),
+                end: e.to_vec(),
+                ctx: vec![0.0],
+                cost: 50.0 * (s[0] - e[0]).abs() + 5.0,
+                success: true,
+                layer: 1,
+            });
         }
-        assert!((p.segment_cost(&[0.0, 0.0], &[0.0, 0.5], &[0.0]) - 10.0).abs() < 1e-4, "Euclidean prior first");
+        assert!(
+            (p.segment_cost(&[0.0, 0.0], &[0.0, 0.5], &[0.0]) - 10.0).abs() < 1e-4,
+            "Euclidean prior first"
+        );
         for _ in 0..400 {
             p.train(&[], &segs, &mut rng).unwrap();
         }
         let near = p.segment_cost(&[0.1, 0.1], &[0.1, 0.9], &[0.0]);
         let far = p.segment_cost(&[0.1, 0.5], &[0.9, 0.5], &[0.0]);
-        assert!((near - 5.0).abs() < 3.0, "vertical segment ~5 steps, got {near}");
-        assert!((far - 45.0).abs() < 12.0, "horizontal segment ~45 steps, got {far}");
+        assert!(
+            (near - 5.0).abs() < 3.0,
+            "vertical segment ~5 steps, got {near}"
+        );
+        assert!(
+            (far - 45.0).abs() < 12.0,
+            "horizontal segment ~45 steps, got {far}"
+        );
     }
 
     #[test]
     fn checkpoint_round_trip_gives_identical_proposals() {
         let (mut p, mut rng) = planner(3);
-        let mids = vec![MidpointSample { a: vec![0.1, 0.1], b: vec![0.9, 0.9], ctx: vec![0.0], sample: vec![0.3, 0.6], layer: 1, cost: 12.0 }];
+        let mids = vec![MidpointSample {
+            a: vec![0.1, 0.1],
+            b: vec![0.9, 0.9],
+            ctx: vec![0.0],
+            sample: vec![0.3, 0.6],
+            layer: 1,
+            cost: 12.0,
+        }];
         p.train(&mids, &[], &mut rng).unwrap();
         let dir = std::env::temp_dir().join(format!("eatc-planner-ckpt-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -410,8 +558,22 @@ mod tests {
         let (mut g1, mut g2) = ([0.0; 2], [0.0; 2]);
         p.train(&mids, &[], &mut r1).unwrap();
         q.train(&mids, &[], &mut r2).unwrap();
-        p.propose(&[0.2, 0.3], &[0.7, 0.1], &[0.0], ActMode::Explore, &mut r1, &mut g1);
-        q.propose(&[0.2, 0.3], &[0.7, 0.1], &[0.0], ActMode::Explore, &mut r2, &mut g2);
+        p.propose(
+            &[0.2, 0.3],
+            &[0.7, 0.1],
+            &[0.0],
+            ActMode::Explore,
+            &mut r1,
+            &mut g1,
+        );
+        q.propose(
+            &[0.2, 0.3],
+            &[0.7, 0.1],
+            &[0.0],
+            ActMode::Explore,
+            &mut r2,
+            &mut g2,
+        );
         assert_eq!(g1, g2);
         // a truncated file is an error naming it, and changes nothing
         let f = dir.join("policy.safetensors");
@@ -420,14 +582,28 @@ mod tests {
         let err = q.load(&dir).unwrap_err().to_string();
         assert!(err.contains("policy.safetensors"), "{err}");
         let mut g3 = [0.0; 2];
-        q.propose(&[0.2, 0.3], &[0.7, 0.1], &[0.0], ActMode::Deterministic, &mut r2, &mut g3);
+        q.propose(
+            &[0.2, 0.3],
+            &[0.7, 0.1],
+            &[0.0],
+            ActMode::Deterministic,
+            &mut r2,
+            &mut g3,
+        );
         assert!(g3.iter().all(|v| v.is_finite()));
     }
 
     #[test]
     fn rejects_unbounded_goal_spaces() {
         let mut rng = eatc_core::rng_from_seed(0);
-        let e = PathPlanner::new(PlannerConfig::default(), &Space::unbounded(2), 0, 0.1, &mut rng).unwrap_err();
+        let e = PathPlanner::new(
+            PlannerConfig::default(),
+            &Space::unbounded(2),
+            0,
+            0.1,
+            &mut rng,
+        )
+        .unwrap_err();
         assert!(matches!(e, PlannerError::GoalSpace(_)));
     }
 }

@@ -9,7 +9,8 @@
 
 use eatc_core::trainer::{agent_input_dim, generator_state_dim, Trainer, TrainerConfig};
 use eatc_core::{
-    Env, EnvSpec, GoalEnv, Perturbable, Perturbation, Restore, Rng, Space, Split, StepOutcome, SuiteSpec, TaskRef,
+    Env, EnvSpec, GoalEnv, Perturbable, Perturbation, Restore, Rng, Space, Split, StepOutcome,
+    SuiteSpec, TaskRef,
 };
 use eatc_envgen::{AdversarialGenerator, EnvGenConfig};
 use eatc_planner::{PathPlanner, PlannerConfig};
@@ -52,15 +53,35 @@ impl PointMaze {
             context_dim: 4 * N_BOXES,
             horizon: 120,
             subtask_budget: 25,
-            suite: SuiteSpec { train_envs: 20, tasks_per_train_env: 4, test_envs: 10, tasks_per_test_env: 1, heldout_tasks_per_train_env: 1 },
+            suite: SuiteSpec {
+                train_envs: 20,
+                tasks_per_train_env: 4,
+                test_envs: 10,
+                tasks_per_test_env: 1,
+                heldout_tasks_per_train_env: 1,
+            },
         };
-        let s = MazeState { pos: [0.0; 2], start: [0.0; 2], goal: [0.0; 2], boxes: [[0.5, 0.5, 0.05, 0.05]; N_BOXES], t: 0, solved: false };
+        let s = MazeState {
+            pos: [0.0; 2],
+            start: [0.0; 2],
+            goal: [0.0; 2],
+            boxes: [[0.5, 0.5, 0.05, 0.05]; N_BOXES],
+            t: 0,
+            solved: false,
+        };
         // the generator nudges the 3 boxes' centres by at most 0.03 (Eq. 5 with β·range)
-        PointMaze { spec, seed, s, pspace: Space::uniform_box(2 * N_BOXES, -1.0, 1.0) }
+        PointMaze {
+            spec,
+            seed,
+            s,
+            pspace: Space::uniform_box(2 * N_BOXES, -1.0, 1.0),
+        }
     }
 
     fn blocked(boxes: &[[f32; 4]], p: [f32; 2], margin: f32) -> bool {
-        boxes.iter().any(|b| (p[0] - b[0]).abs() <= b[2] + margin && (p[1] - b[1]).abs() <= b[3] + margin)
+        boxes
+            .iter()
+            .any(|b| (p[0] - b[0]).abs() <= b[2] + margin && (p[1] - b[1]).abs() <= b[3] + margin)
     }
 }
 
@@ -77,10 +98,21 @@ impl Env for PointMaze {
         let mut layout = Rng::seed_from_u64(self.seed ^ (split << 32) ^ task.env as u64);
         let mut boxes = [[0.0; 4]; N_BOXES];
         for b in &mut boxes {
-            *b = [layout.random_range(0.25..0.75), layout.random_range(0.25..0.75), layout.random_range(0.03..0.12), layout.random_range(0.03..0.12)];
+            *b = [
+                layout.random_range(0.25..0.75),
+                layout.random_range(0.25..0.75),
+                layout.random_range(0.03..0.12),
+                layout.random_range(0.03..0.12),
+            ];
         }
-        let salt = if task.split == Split::HeldOutTask { 1 << 20 } else { 0 };
-        let mut t = Rng::seed_from_u64(self.seed ^ (split << 32) ^ ((task.env as u64) << 8) ^ (task.task as u64 + salt) ^ 0x77);
+        let salt = if task.split == Split::HeldOutTask {
+            1 << 20
+        } else {
+            0
+        };
+        let mut t = Rng::seed_from_u64(
+            self.seed ^ (split << 32) ^ ((task.env as u64) << 8) ^ (task.task as u64 + salt) ^ 0x77,
+        );
         let mut free = |t: &mut Rng| loop {
             let p = [t.random_range(0.05..0.95), t.random_range(0.05..0.95)];
             if !Self::blocked(&boxes, p, 0.02) {
@@ -89,12 +121,22 @@ impl Env for PointMaze {
         };
         let start = free(&mut t);
         let goal = free(&mut t);
-        self.s = MazeState { pos: start, start, goal, boxes, t: 0, solved: false };
+        self.s = MazeState {
+            pos: start,
+            start,
+            goal,
+            boxes,
+            t: 0,
+            solved: false,
+        };
         self.observe(obs);
     }
 
     fn step(&mut self, action: &[f32], _rng: &mut Rng, obs: &mut [f32]) -> StepOutcome {
-        let next = [(self.s.pos[0] + SPEED * action[0].clamp(-1.0, 1.0)).clamp(0.0, 1.0), (self.s.pos[1] + SPEED * action[1].clamp(-1.0, 1.0)).clamp(0.0, 1.0)];
+        let next = [
+            (self.s.pos[0] + SPEED * action[0].clamp(-1.0, 1.0)).clamp(0.0, 1.0),
+            (self.s.pos[1] + SPEED * action[1].clamp(-1.0, 1.0)).clamp(0.0, 1.0),
+        ];
         if !Self::blocked(&self.s.boxes, next, 0.0) {
             self.s.pos = next;
         }
@@ -102,7 +144,12 @@ impl Env for PointMaze {
         let success = eatc_core::euclidean(&self.s.pos, &self.s.goal) <= EPS;
         self.s.solved |= success;
         self.observe(obs);
-        StepOutcome { reward: if success { 150.0 } else { 0.0 }, terminated: success, truncated: !success && self.s.t >= self.spec.horizon, success }
+        StepOutcome {
+            reward: if success { 150.0 } else { 0.0 },
+            terminated: success,
+            truncated: !success && self.s.t >= self.spec.horizon,
+            success,
+        }
     }
 
     fn observe(&self, obs: &mut [f32]) {
@@ -171,16 +218,46 @@ impl Restore for PointMaze {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let steps: u64 = std::env::args().skip_while(|a| a != "--steps").nth(1).map(|s| s.parse()).transpose()?.unwrap_or(6_000);
+    let steps: u64 = std::env::args()
+        .skip_while(|a| a != "--steps")
+        .nth(1)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(6_000);
     let seed = 0;
     let env = PointMaze::new(seed);
     let spec = env.spec().clone();
     let mut rng = eatc_core::rng_from_seed(seed);
-    let sac = SacConfig { hidden: vec![64, 64], batch_size: 64, learning_starts: 200, buffer_capacity: 50_000, ..SacConfig::default() };
+    let sac = SacConfig {
+        hidden: vec![64, 64],
+        batch_size: 64,
+        learning_starts: 200,
+        buffer_capacity: 50_000,
+        ..SacConfig::default()
+    };
     let agent = Sac::new(sac, agent_input_dim(&env), &spec.action, 0, &mut rng)?;
-    let planner = PathPlanner::new(PlannerConfig { hidden: vec![32, 32], ..Default::default() }, &spec.goal, spec.context_dim, spec.goal_tolerance, &mut rng)?;
-    let generator = AdversarialGenerator::new(EnvGenConfig::default(), generator_state_dim(&env), env.perturbation_space(), &mut rng)?;
-    let cfg = TrainerConfig { depth: 2, total_env_steps: steps, episodes_per_task: 2, ..TrainerConfig::default() };
+    let planner = PathPlanner::new(
+        PlannerConfig {
+            hidden: vec![32, 32],
+            ..Default::default()
+        },
+        &spec.goal,
+        spec.context_dim,
+        spec.goal_tolerance,
+        &mut rng,
+    )?;
+    let generator = AdversarialGenerator::new(
+        EnvGenConfig::default(),
+        generator_state_dim(&env),
+        env.perturbation_space(),
+        &mut rng,
+    )?;
+    let cfg = TrainerConfig {
+        depth: 2,
+        total_env_steps: steps,
+        episodes_per_task: 2,
+        ..TrainerConfig::default()
+    };
     let mut trainer = Trainer::new(env, agent, planner, generator, cfg, seed);
     let before = trainer.evaluate(10)?;
     let t0 = std::time::Instant::now();

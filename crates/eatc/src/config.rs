@@ -77,7 +77,12 @@ pub struct RunSection {
 
 impl Default for RunSection {
     fn default() -> Self {
-        RunSection { env: "gridworld-hunting".into(), preset: Preset::Paper, seed: 0, threads: 1 }
+        RunSection {
+            env: "gridworld-hunting".into(),
+            preset: Preset::Paper,
+            seed: 0,
+            threads: 1,
+        }
     }
 }
 
@@ -87,7 +92,10 @@ impl Default for RunConfig {
             run: RunSection::default(),
             trainer: TrainerConfig::default(),
             sac: SacConfig::default(),
-            discrete_sac: DiscreteSacConfig { grid_net: Some(GridNetConfig::default()), ..DiscreteSacConfig::default() },
+            discrete_sac: DiscreteSacConfig {
+                grid_net: Some(GridNetConfig::default()),
+                ..DiscreteSacConfig::default()
+            },
             planner: PlannerConfig::default(),
             envgen: EnvGenConfig::default(),
             gridworld: GridConfig::default(),

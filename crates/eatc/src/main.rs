@@ -276,15 +276,18 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
     let (cfg, dir, resume) = if let Some(path) = &args.resume {
         let dir = run_dir::RunDir::open(path)?;
         let text = std::fs::read_to_string(dir.file("config.toml"))?;
-        let mut cfg: config::RunConfig =
-            toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", dir.file("config.toml").display()))?;
+        let mut cfg: config::RunConfig = toml::from_str(&text)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", dir.file("config.toml").display()))?;
         if let Some(t) = args.threads {
             cfg.set_threads(t);
         }
         (cfg, dir, true)
     } else {
         let Some(env) = args.env else {
-            bail!("--env is required (or --resume RUN_DIR); known environments: {}", EnvName::known());
+            bail!(
+                "--env is required (or --resume RUN_DIR); known environments: {}",
+                EnvName::known()
+            );
         };
         let mut base = config::RunConfig::preset(args.preset);
         base.run.env = env.as_str().to_string();
@@ -304,7 +307,10 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
         }
         cfg.validate()?;
         let out = args.out.clone().unwrap_or_else(|| {
-            PathBuf::from("runs").join(env.as_str()).join(cfg.trainer.method.name()).join(format!("seed-{}", cfg.run.seed))
+            PathBuf::from("runs")
+                .join(env.as_str())
+                .join(cfg.trainer.method.name())
+                .join(format!("seed-{}", cfg.run.seed))
         });
         let dir = run_dir::RunDir::create(&out, args.force)?;
         dir.write_atomic("config.toml", &toml::to_string(&cfg)?)?;
@@ -322,8 +328,14 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
         (cfg, dir, false)
     };
     cfg.validate()?;
-    let job = wiring::Job::Train { dir: &dir, resume, quiet: args.quiet };
-    let wiring::Outcome::Trained(summary) = wiring::run(&cfg, job)? else { unreachable!("a training job") };
+    let job = wiring::Job::Train {
+        dir: &dir,
+        resume,
+        quiet: args.quiet,
+    };
+    let wiring::Outcome::Trained(summary) = wiring::run(&cfg, job)? else {
+        unreachable!("a training job")
+    };
     println!(
         "{} {} seed {}: {} env steps in {:.1} s; success on new environments {:.2}, on training environments with new tasks {:.2}; results in {}",
         cfg.run.env,
@@ -341,10 +353,12 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
 fn eval_cmd(args: &EvalArgs) -> Result<()> {
     let dir = run_dir::RunDir::open(&args.run)?;
     let text = std::fs::read_to_string(dir.file("config.toml"))?;
-    let cfg: config::RunConfig =
-        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", dir.file("config.toml").display()))?;
+    let cfg: config::RunConfig = toml::from_str(&text)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.file("config.toml").display()))?;
     let tasks = args.episodes.unwrap_or(cfg.trainer.eval_tasks);
-    let wiring::Outcome::Evaluated(report) = wiring::run(&cfg, wiring::Job::Eval { dir: &dir, tasks })? else {
+    let wiring::Outcome::Evaluated(report) =
+        wiring::run(&cfg, wiring::Job::Eval { dir: &dir, tasks })?
+    else {
         unreachable!("an evaluation job")
     };
     println!("{}", serde_json::to_string_pretty(&report)?);
@@ -369,7 +383,8 @@ fn arm_cmd(cmd: &ArmCommand) -> Result<()> {
 fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("EATC_LOG").unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+            tracing_subscriber::EnvFilter::try_from_env("EATC_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
         )
         .with_writer(std::io::stderr)
         .init();

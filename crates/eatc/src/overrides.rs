@@ -10,7 +10,9 @@ use std::path::Path;
 fn parse_value(value: &str) -> toml::Value {
     let doc = format!("v = {value}");
     match toml::from_str::<toml::Table>(&doc) {
-        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.to_string())),
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or(toml::Value::String(value.to_string())),
         Err(_) => toml::Value::String(value.to_string()),
     }
 }
@@ -28,7 +30,10 @@ pub fn set_path(root: &mut toml::Value, path: &str, value: &str) -> Result<()> {
             let mut known: Vec<&String> = table.keys().collect();
             known.sort();
             let known: Vec<&str> = known.iter().map(|s| s.as_str()).collect();
-            bail!("unknown config key `{path}` (no `{part}` here; known: {})", known.join(", "));
+            bail!(
+                "unknown config key `{path}` (no `{part}` here; known: {})",
+                known.join(", ")
+            );
         }
         if i + 1 == parts.len() {
             let old = &table[*part];
@@ -42,7 +47,11 @@ pub fn set_path(root: &mut toml::Value, path: &str, value: &str) -> Result<()> {
                 bail!("config key `{path}` is a table; set one of its fields");
             }
             if std::mem::discriminant(old) != std::mem::discriminant(&new) {
-                bail!("config key `{path}`: `{value}` is a {}, expected a {}", new.type_str(), old.type_str());
+                bail!(
+                    "config key `{path}`: `{value}` is a {}, expected a {}",
+                    new.type_str(),
+                    old.type_str()
+                );
             }
             table.insert(part.to_string(), new);
             return Ok(());
@@ -54,26 +63,44 @@ pub fn set_path(root: &mut toml::Value, path: &str, value: &str) -> Result<()> {
 
 /// Merge `overlay` into `base` key by key; a key absent from `base` is an error
 /// naming it (with `source` for the message).
-pub fn merge(base: &mut toml::Value, overlay: &toml::Value, prefix: &str, source: &str) -> Result<()> {
+pub fn merge(
+    base: &mut toml::Value,
+    overlay: &toml::Value,
+    prefix: &str,
+    source: &str,
+) -> Result<()> {
     let (Some(b), Some(o)) = (base.as_table_mut(), overlay.as_table()) else {
         bail!("{source}: `{prefix}` must be a table");
     };
     for (k, v) in o {
-        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
         match b.get_mut(k) {
             None => {
                 let mut known: Vec<&str> = b.keys().map(|s| s.as_str()).collect();
                 known.sort();
-                bail!("{source}: unknown config key `{key}` (known here: {})", known.join(", "));
+                bail!(
+                    "{source}: unknown config key `{key}` (known here: {})",
+                    known.join(", ")
+                );
             }
             Some(slot) if slot.is_table() => merge(slot, v, &key, source)?,
             Some(slot) => {
                 let v = match (&*slot, v) {
-                    (toml::Value::Float(_), toml::Value::Integer(n)) => toml::Value::Float(*n as f64),
+                    (toml::Value::Float(_), toml::Value::Integer(n)) => {
+                        toml::Value::Float(*n as f64)
+                    }
                     _ => v.clone(),
                 };
                 if std::mem::discriminant(slot) != std::mem::discriminant(&v) {
-                    bail!("{source}: config key `{key}` is a {}, expected a {}", v.type_str(), slot.type_str());
+                    bail!(
+                        "{source}: config key `{key}` is a {}, expected a {}",
+                        v.type_str(),
+                        slot.type_str()
+                    );
                 }
                 *slot = v;
             }
@@ -85,15 +112,23 @@ pub fn merge(base: &mut toml::Value, overlay: &toml::Value, prefix: &str, source
 /// Resolve a config: `base` (defaults with the preset applied), then the TOML
 /// file, then the `key=value` overrides; deserialised back into `T`, whose
 /// own validation (`deny_unknown_fields`, enums) names the key on error.
-pub fn resolve<T: Serialize + DeserializeOwned>(base: &T, file: Option<&Path>, sets: &[String]) -> Result<T> {
+pub fn resolve<T: Serialize + DeserializeOwned>(
+    base: &T,
+    file: Option<&Path>,
+    sets: &[String],
+) -> Result<T> {
     let mut value = toml::Value::try_from(base).context("serialising the default config")?;
     if let Some(path) = file {
-        let text = std::fs::read_to_string(path).with_context(|| format!("reading config file {}", path.display()))?;
-        let overlay: toml::Value = toml::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading config file {}", path.display()))?;
+        let overlay: toml::Value =
+            toml::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
         merge(&mut value, &overlay, "", &path.display().to_string())?;
     }
     for s in sets {
-        let (k, v) = s.split_once('=').ok_or_else(|| anyhow!("--set `{s}`: expected key=value"))?;
+        let (k, v) = s
+            .split_once('=')
+            .ok_or_else(|| anyhow!("--set `{s}`: expected key=value"))?;
         set_path(&mut value, k.trim(), v.trim()).with_context(|| format!("--set {s}"))?;
     }
     let text = toml::to_string(&value).context("re-serialising the config")?;
@@ -122,8 +157,25 @@ mod tests {
     #[test]
     fn set_overrides_and_names_bad_keys() {
         let base = Outer::default();
-        let c: Outer = resolve(&base, None, &["planner.depth=3".into(), "planner.lr=1".into(), "planner.name=x".into(), "on=true".into()]).unwrap();
-        assert_eq!(c.planner, Inner { depth: 3, lr: 1.0, name: "x".into() });
+        let c: Outer = resolve(
+            &base,
+            None,
+            &[
+                "planner.depth=3".into(),
+                "planner.lr=1".into(),
+                "planner.name=x".into(),
+                "on=true".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(
+            c.planner,
+            Inner {
+                depth: 3,
+                lr: 1.0,
+                name: "x".into()
+            }
+        );
         assert!(c.on);
         let e = resolve(&base, None, &["planner.deptj=3".into()]).unwrap_err();
         assert!(format!("{e:#}").contains("planner.deptj"), "{e:#}");
@@ -139,7 +191,10 @@ mod tests {
         std::fs::write(&f, "[planner]\ndepth = 2\nwidth = 3\n").unwrap();
         let e = resolve(&Outer::default(), Some(&f), &[]).unwrap_err();
         let msg = format!("{e:#}");
-        assert!(msg.contains("planner.width") && msg.contains("c.toml"), "{msg}");
+        assert!(
+            msg.contains("planner.width") && msg.contains("c.toml"),
+            "{msg}"
+        );
         std::fs::write(&f, "[planner]\ndepth = 2\n").unwrap();
         let c: Outer = resolve(&Outer::default(), Some(&f), &[]).unwrap();
         assert_eq!(c.planner.depth, 2);

@@ -94,11 +94,17 @@ impl EnvName {
             EnvName::GridworldScavenging => grid(TaskKind::Scavenging),
             EnvName::GridworldSalad => grid(TaskKind::Salad),
             EnvName::Pusher => {
-                let env = eatc_pusher::PusherEnv::new(eatc_pusher::PusherConfig { seed, ..Default::default() })?;
+                let env = eatc_pusher::PusherEnv::new(eatc_pusher::PusherConfig {
+                    seed,
+                    ..Default::default()
+                })?;
                 Ok(LoadedEnv::Pusher(Box::new(env)))
             }
             EnvName::Arm => {
-                let env = eatc_arm::ArmEnv::new(eatc_arm::ArmConfig { seed, ..Default::default() })?;
+                let env = eatc_arm::ArmEnv::new(eatc_arm::ArmConfig {
+                    seed,
+                    ..Default::default()
+                })?;
                 Ok(LoadedEnv::Arm(Box::new(env)))
             }
         }

@@ -32,7 +32,9 @@ impl RunDir {
             fs::remove_dir_all(root).with_context(|| format!("clearing {}", root.display()))?;
         }
         fs::create_dir_all(root).with_context(|| format!("creating {}", root.display()))?;
-        Ok(RunDir { root: root.to_path_buf() })
+        Ok(RunDir {
+            root: root.to_path_buf(),
+        })
     }
 
     /// Open an existing run folder (for `--resume` and `eval`).
@@ -40,7 +42,9 @@ impl RunDir {
         if !root.join("config.toml").is_file() {
             bail!("{} is not a run folder (no config.toml)", root.display());
         }
-        Ok(RunDir { root: root.to_path_buf() })
+        Ok(RunDir {
+            root: root.to_path_buf(),
+        })
     }
 
     /// The folder.
@@ -58,13 +62,17 @@ impl RunDir {
         let path = self.file(name);
         let tmp = self.file(&format!(".{name}.tmp"));
         fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-        fs::rename(&tmp, &path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+        fs::rename(&tmp, &path)
+            .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
     }
 
     /// Append one metrics row to `metrics.jsonl` and rewrite `metrics.csv`.
     pub fn append_metrics(&self, row: &Map<String, Value>) -> Result<()> {
         let path = self.file("metrics.jsonl");
-        let mut f = fs::OpenOptions::new().create(true).append(true).open(&path)
+        let mut f = fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
             .with_context(|| format!("opening {}", path.display()))?;
         writeln!(f, "{}", Value::Object(row.clone()))?;
         f.sync_data().ok();
@@ -77,7 +85,8 @@ impl RunDir {
         if !path.exists() {
             return Ok(Vec::new());
         }
-        let text = fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        let text =
+            fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
         let mut rows = Vec::new();
         for (i, line) in text.lines().enumerate() {
             if line.trim().is_empty() {
@@ -99,9 +108,16 @@ impl RunDir {
         let rows: Vec<_> = self
             .metrics()?
             .into_iter()
-            .filter(|r| r.get("env_steps").and_then(Value::as_u64).is_some_and(|s| s <= max_steps))
+            .filter(|r| {
+                r.get("env_steps")
+                    .and_then(Value::as_u64)
+                    .is_some_and(|s| s <= max_steps)
+            })
             .collect();
-        let text: String = rows.iter().map(|r| format!("{}\n", Value::Object(r.clone()))).collect();
+        let text: String = rows
+            .iter()
+            .map(|r| format!("{}\n", Value::Object(r.clone())))
+            .collect();
         self.write_atomic("metrics.jsonl", &text)?;
         self.write_csv()
     }
@@ -112,14 +128,30 @@ impl RunDir {
             return Ok(());
         }
         // the union of all rows' keys: learner statistics appear once learning starts
-        let keys: Vec<&String> = rows.iter().flat_map(|r| r.keys()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
-        let mut out = keys.iter().map(|k| k.as_str()).collect::<Vec<_>>().join(",");
+        let keys: Vec<&String> = rows
+            .iter()
+            .flat_map(|r| r.keys())
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        let mut out = keys
+            .iter()
+            .map(|k| k.as_str())
+            .collect::<Vec<_>>()
+            .join(",");
         out.push('\n');
         for r in &rows {
-            let cells: Vec<String> = keys.iter().map(|k| r.get(*k).map(|v| match v {
-                Value::String(s) => s.clone(),
-                v => v.to_string(),
-            }).unwrap_or_default()).collect();
+            let cells: Vec<String> = keys
+                .iter()
+                .map(|k| {
+                    r.get(*k)
+                        .map(|v| match v {
+                            Value::String(s) => s.clone(),
+                            v => v.to_string(),
+                        })
+                        .unwrap_or_default()
+                })
+                .collect();
             out.push_str(&cells.join(","));
             out.push('\n');
         }
@@ -150,7 +182,8 @@ impl RunDir {
         if dst.exists() {
             fs::rename(&dst, &old)?;
         }
-        fs::rename(&tmp, &dst).map_err(|e| anyhow!("installing checkpoint {}: {e}", dst.display()))?;
+        fs::rename(&tmp, &dst)
+            .map_err(|e| anyhow!("installing checkpoint {}: {e}", dst.display()))?;
         if old.exists() {
             fs::remove_dir_all(&old)?;
         }
@@ -204,9 +237,14 @@ mod tests {
         assert!(d.checkpoint().is_none());
         let e = d.save_checkpoint(|_| bail!("disk full"));
         assert!(e.is_err());
-        assert!(d.checkpoint().is_none(), "a failed write leaves no checkpoint");
-        d.save_checkpoint(|dir| Ok(fs::write(dir.join("a"), "1")?)).unwrap();
-        d.save_checkpoint(|dir| Ok(fs::write(dir.join("a"), "2")?)).unwrap();
+        assert!(
+            d.checkpoint().is_none(),
+            "a failed write leaves no checkpoint"
+        );
+        d.save_checkpoint(|dir| Ok(fs::write(dir.join("a"), "1")?))
+            .unwrap();
+        d.save_checkpoint(|dir| Ok(fs::write(dir.join("a"), "2")?))
+            .unwrap();
         let c = d.checkpoint().unwrap();
         assert_eq!(fs::read_to_string(c.join("a")).unwrap(), "2");
     }

@@ -36,39 +36,103 @@ pub struct Summary {
 }
 
 fn put(row: &mut Map<String, Value>, key: &str, v: f64) {
-    let v = if v.is_finite() { Value::from(v) } else { Value::Null };
+    let v = if v.is_finite() {
+        Value::from(v)
+    } else {
+        Value::Null
+    };
     row.insert(key.to_string(), v);
 }
 
 /// One metrics row from an evaluation and the counters since the last row.
-pub fn metrics_row(env_steps: u64, episodes: u64, wall: f64, sps: f64, eval: &EvalReport, c: &Counters) -> Map<String, Value> {
+pub fn metrics_row(
+    env_steps: u64,
+    episodes: u64,
+    wall: f64,
+    sps: f64,
+    eval: &EvalReport,
+    c: &Counters,
+) -> Map<String, Value> {
     let mut row = Map::new();
     row.insert("env_steps".into(), env_steps.into());
     row.insert("episodes".into(), episodes.into());
     put(&mut row, "wall_time", wall);
     put(&mut row, "perf/sps", sps);
-    for (name, r) in [("heldout_env", &eval.heldout_env), ("heldout_task", &eval.heldout_task)] {
+    for (name, r) in [
+        ("heldout_env", &eval.heldout_env),
+        ("heldout_task", &eval.heldout_task),
+    ] {
         put(&mut row, &format!("charts/success_{name}"), r.success_rate);
         put(&mut row, &format!("charts/return_{name}"), r.mean_return);
-        put(&mut row, &format!("charts/collision_rate_{name}"), r.collision_rate);
-        put(&mut row, &format!("charts/episode_length_{name}"), r.mean_steps);
+        put(
+            &mut row,
+            &format!("charts/collision_rate_{name}"),
+            r.collision_rate,
+        );
+        put(
+            &mut row,
+            &format!("charts/episode_length_{name}"),
+            r.mean_steps,
+        );
     }
-    let ratio = |a: u64, b: u64| if b == 0 { f64::NAN } else { a as f64 / b as f64 };
-    put(&mut row, "train/layer_success", ratio(c.layers_solved, c.layers));
-    put(&mut row, "train/subtask_success", ratio(c.subtasks_reached, c.subtasks));
+    let ratio = |a: u64, b: u64| {
+        if b == 0 {
+            f64::NAN
+        } else {
+            a as f64 / b as f64
+        }
+    };
+    put(
+        &mut row,
+        "train/layer_success",
+        ratio(c.layers_solved, c.layers),
+    );
+    put(
+        &mut row,
+        "train/subtask_success",
+        ratio(c.subtasks_reached, c.subtasks),
+    );
     put(&mut row, "reach/replans", c.replans as f64);
     put(&mut row, "eg/proposals", c.proposals as f64);
-    put(&mut row, "eg/infeasible_rate", ratio(c.infeasible, c.proposals));
-    put(&mut row, "eg/return", if c.eg_episodes == 0 { f64::NAN } else { c.eg_return_sum / c.eg_episodes as f64 });
+    put(
+        &mut row,
+        "eg/infeasible_rate",
+        ratio(c.infeasible, c.proposals),
+    );
+    put(
+        &mut row,
+        "eg/return",
+        if c.eg_episodes == 0 {
+            f64::NAN
+        } else {
+            c.eg_return_sum / c.eg_episodes as f64
+        },
+    );
     for (k, (meas, pred, n)) in c.layer_costs.iter().enumerate() {
         if *n > 0 {
-            put(&mut row, &format!("planner/cost_measured_l{k}"), meas / *n as f64);
-            put(&mut row, &format!("planner/cost_predicted_l{k}"), pred / *n as f64);
+            put(
+                &mut row,
+                &format!("planner/cost_measured_l{k}"),
+                meas / *n as f64,
+            );
+            put(
+                &mut row,
+                &format!("planner/cost_predicted_l{k}"),
+                pred / *n as f64,
+            );
         }
     }
-    for (prefix, stats) in [("agent", &c.agent_stats), ("planner", &c.planner_stats), ("eg", &c.eg_stats)] {
+    for (prefix, stats) in [
+        ("agent", &c.agent_stats),
+        ("planner", &c.planner_stats),
+        ("eg", &c.eg_stats),
+    ] {
         for (k, v) in &stats.0 {
-            let key = if k.contains('/') { format!("{prefix}/{}", k.replace('/', "_")) } else { format!("{prefix}/{k}") };
+            let key = if k.contains('/') {
+                format!("{prefix}/{}", k.replace('/', "_"))
+            } else {
+                format!("{prefix}/{k}")
+            };
             put(&mut row, &key, *v);
         }
     }
@@ -76,7 +140,11 @@ pub fn metrics_row(env_steps: u64, episodes: u64, wall: f64, sps: f64, eval: &Ev
 }
 
 /// Write a checkpoint of everything needed to continue exactly.
-pub fn save_checkpoint<E, A, P, G>(dir: &RunDir, tr: &Trainer<E, A, P, G>, ls: &LoopState) -> Result<()>
+pub fn save_checkpoint<E, A, P, G>(
+    dir: &RunDir,
+    tr: &Trainer<E, A, P, G>,
+    ls: &LoopState,
+) -> Result<()>
 where
     E: Perturbable + Restore,
     A: Agent + Persist,
@@ -113,22 +181,42 @@ where
 {
     let read = |name: &str| -> Result<String> {
         let p = ck.join(name);
-        std::fs::read_to_string(&p).with_context(|| format!("reading checkpoint file {}", p.display()))
+        std::fs::read_to_string(&p)
+            .with_context(|| format!("reading checkpoint file {}", p.display()))
     };
-    let state: TrainerState = serde_json::from_str(&read("trainer.json")?)
-        .map_err(|e| anyhow!("checkpoint file {} is corrupt: {e}", ck.join("trainer.json").display()))?;
-    let ls: LoopState = serde_json::from_str(&read("loop.json")?)
-        .map_err(|e| anyhow!("checkpoint file {} is corrupt: {e}", ck.join("loop.json").display()))?;
-    tr.agent.load(&ck.join("agent")).map_err(|e| anyhow!("loading the agent checkpoint: {e}"))?;
-    tr.planner.load(&ck.join("planner")).map_err(|e| anyhow!("loading the planner checkpoint: {e}"))?;
-    tr.generator.load(&ck.join("envgen")).map_err(|e| anyhow!("loading the generator checkpoint: {e}"))?;
+    let state: TrainerState = serde_json::from_str(&read("trainer.json")?).map_err(|e| {
+        anyhow!(
+            "checkpoint file {} is corrupt: {e}",
+            ck.join("trainer.json").display()
+        )
+    })?;
+    let ls: LoopState = serde_json::from_str(&read("loop.json")?).map_err(|e| {
+        anyhow!(
+            "checkpoint file {} is corrupt: {e}",
+            ck.join("loop.json").display()
+        )
+    })?;
+    tr.agent
+        .load(&ck.join("agent"))
+        .map_err(|e| anyhow!("loading the agent checkpoint: {e}"))?;
+    tr.planner
+        .load(&ck.join("planner"))
+        .map_err(|e| anyhow!("loading the planner checkpoint: {e}"))?;
+    tr.generator
+        .load(&ck.join("envgen"))
+        .map_err(|e| anyhow!("loading the generator checkpoint: {e}"))?;
     tr.set_state(state);
     Ok(ls)
 }
 
 /// Train until the step budget is spent, evaluating, logging and
 /// checkpointing on the way.
-pub fn run<E, A, P, G>(dir: &RunDir, tr: &mut Trainer<E, A, P, G>, mut ls: LoopState, quiet: bool) -> Result<Summary>
+pub fn run<E, A, P, G>(
+    dir: &RunDir,
+    tr: &mut Trainer<E, A, P, G>,
+    mut ls: LoopState,
+    quiet: bool,
+) -> Result<Summary>
 where
     E: Perturbable + Restore,
     A: Agent + Persist,
@@ -137,10 +225,16 @@ where
 {
     let cfg = tr.config().clone();
     let t0 = Instant::now();
-    let pb = if quiet { ProgressBar::hidden() } else { ProgressBar::new(cfg.total_env_steps) };
+    let pb = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(cfg.total_env_steps)
+    };
     pb.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps  {msg}  ETA {eta}")
-            .expect("valid template"),
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps  {msg}  ETA {eta}",
+        )
+        .expect("valid template"),
     );
     pb.set_position(tr.env_steps());
     let mut last = (tr.env_steps(), 0.0f64);
@@ -152,11 +246,20 @@ where
     loop {
         let wall = ls.wall_time + t0.elapsed().as_secs_f64();
         if tr.env_steps() >= ls.next_eval || tr.done() {
-            eval = tr.evaluate(cfg.eval_tasks).map_err(|e| anyhow!("evaluation failed: {e}"))?;
+            eval = tr
+                .evaluate(cfg.eval_tasks)
+                .map_err(|e| anyhow!("evaluation failed: {e}"))?;
             let counters = tr.take_counters();
             let sps = (tr.env_steps() - last.0) as f64 / (wall - last.1).max(1e-9);
             last = (tr.env_steps(), wall);
-            let row = metrics_row(tr.env_steps(), tr.state().episodes, wall, sps, &eval, &counters);
+            let row = metrics_row(
+                tr.env_steps(),
+                tr.state().episodes,
+                wall,
+                sps,
+                &eval,
+                &counters,
+            );
             dir.append_metrics(&row)?;
             ls.rows += 1;
             ls.next_eval = (tr.env_steps() / cfg.eval_every + 1) * cfg.eval_every;
@@ -164,7 +267,11 @@ where
                 "success(new envs) {:.2}  steps/s {:.0}",
                 eval.heldout_env.success_rate, sps
             ));
-            tracing::info!(env_steps = tr.env_steps(), success = eval.heldout_env.success_rate, "evaluation");
+            tracing::info!(
+                env_steps = tr.env_steps(),
+                success = eval.heldout_env.success_rate,
+                "evaluation"
+            );
         }
         if tr.env_steps() >= ls.next_checkpoint || tr.done() {
             ls.next_checkpoint = (tr.env_steps() / cfg.checkpoint_every + 1) * cfg.checkpoint_every;
@@ -175,11 +282,16 @@ where
         if tr.done() {
             break;
         }
-        tr.train_task().map_err(|e| anyhow!("training failed at env step {}: {e}", tr.env_steps()))?;
+        tr.train_task()
+            .map_err(|e| anyhow!("training failed at env step {}: {e}", tr.env_steps()))?;
         pb.set_position(tr.env_steps().min(cfg.total_env_steps));
     }
     pb.finish_and_clear();
-    let summary = Summary { env_steps: tr.env_steps(), wall_time: ls.wall_time + t0.elapsed().as_secs_f64(), eval };
+    let summary = Summary {
+        env_steps: tr.env_steps(),
+        wall_time: ls.wall_time + t0.elapsed().as_secs_f64(),
+        eval,
+    };
     dir.write_atomic("summary.json", &serde_json::to_string_pretty(&summary)?)?;
     Ok(summary)
 }

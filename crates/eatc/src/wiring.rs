@@ -56,41 +56,84 @@ pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
                 // inventory encoder
                 g.view_dim = eatc_gridworld::VIEW_LEN;
             }
-            let n = env.spec().action.discrete_n().expect("discrete gridworld actions");
+            let n = env
+                .spec()
+                .action
+                .discrete_n()
+                .expect("discrete gridworld actions");
             let agent = DiscreteSac::new(sac_cfg, agent_input_dim(&env), n, 0, &mut rng)
                 .context("building the discrete SAC agent")?;
             go(env, agent, cfg, &mut rng, job)
         }
         EnvName::Pusher => {
             let env = eatc_pusher::PusherEnv::new(cfg.pusher.clone())?;
-            let agent = Sac::new(cfg.sac.clone(), agent_input_dim(&env), &env.spec().action.clone(), 0, &mut rng)
-                .context("building the SAC agent")?;
+            let agent = Sac::new(
+                cfg.sac.clone(),
+                agent_input_dim(&env),
+                &env.spec().action.clone(),
+                0,
+                &mut rng,
+            )
+            .context("building the SAC agent")?;
             go(env, agent, cfg, &mut rng, job)
         }
         EnvName::Arm => {
             let env = eatc_arm::ArmEnv::new(cfg.arm.clone())?;
-            let agent = Sac::new(cfg.sac.clone(), agent_input_dim(&env), &env.spec().action.clone(), 0, &mut rng)
-                .context("building the SAC agent")?;
+            let agent = Sac::new(
+                cfg.sac.clone(),
+                agent_input_dim(&env),
+                &env.spec().action.clone(),
+                0,
+                &mut rng,
+            )
+            .context("building the SAC agent")?;
             go(env, agent, cfg, &mut rng, job)
         }
     }
 }
 
-fn go<E, A>(env: E, agent: A, cfg: &RunConfig, rng: &mut eatc_core::Rng, job: Job<'_>) -> Result<Outcome>
+fn go<E, A>(
+    env: E,
+    agent: A,
+    cfg: &RunConfig,
+    rng: &mut eatc_core::Rng,
+    job: Job<'_>,
+) -> Result<Outcome>
 where
     E: Perturbable + Restore,
     A: Agent + Persist,
 {
     let spec = env.spec().clone();
-    let planner = PathPlanner::new(cfg.planner.clone(), &spec.goal, spec.context_dim, spec.goal_tolerance, rng)?;
-    let generator = AdversarialGenerator::new(cfg.envgen.clone(), generator_state_dim(&env), env.perturbation_space(), rng)?;
-    let mut tr = Trainer::new(env, agent, planner, generator, cfg.trainer.clone(), cfg.run.seed);
+    let planner = PathPlanner::new(
+        cfg.planner.clone(),
+        &spec.goal,
+        spec.context_dim,
+        spec.goal_tolerance,
+        rng,
+    )?;
+    let generator = AdversarialGenerator::new(
+        cfg.envgen.clone(),
+        generator_state_dim(&env),
+        env.perturbation_space(),
+        rng,
+    )?;
+    let mut tr = Trainer::new(
+        env,
+        agent,
+        planner,
+        generator,
+        cfg.trainer.clone(),
+        cfg.run.seed,
+    );
     match job {
         Job::Train { dir, resume, quiet } => {
             let ls = if resume {
-                let ck = dir
-                    .checkpoint()
-                    .ok_or_else(|| anyhow!("{} has no complete checkpoint to resume from", dir.path().display()))?;
+                let ck = dir.checkpoint().ok_or_else(|| {
+                    anyhow!(
+                        "{} has no complete checkpoint to resume from",
+                        dir.path().display()
+                    )
+                })?;
                 let ls = train::load_checkpoint(&ck, &mut tr)?;
                 dir.truncate_metrics(tr.env_steps())?;
                 ls
@@ -100,11 +143,17 @@ where
             Ok(Outcome::Trained(train::run(dir, &mut tr, ls, quiet)?))
         }
         Job::Eval { dir, tasks } => {
-            let ck = dir
-                .checkpoint()
-                .ok_or_else(|| anyhow!("{} has no complete checkpoint to evaluate", dir.path().display()))?;
+            let ck = dir.checkpoint().ok_or_else(|| {
+                anyhow!(
+                    "{} has no complete checkpoint to evaluate",
+                    dir.path().display()
+                )
+            })?;
             train::load_checkpoint(&ck, &mut tr)?;
-            Ok(Outcome::Evaluated(tr.evaluate(tasks).map_err(|e| anyhow!("evaluation failed: {e}"))?))
+            Ok(Outcome::Evaluated(
+                tr.evaluate(tasks)
+                    .map_err(|e| anyhow!("evaluation failed: {e}"))?,
+            ))
         }
     }
 }

@@ -8,11 +8,21 @@ use std::process::Command;
 fn workspace_deps() -> BTreeMap<String, BTreeSet<String>> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
-        .args(["metadata", "--format-version", "1", "--no-deps", "--offline"])
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--no-deps",
+            "--offline",
+        ])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("cargo metadata runs");
-    assert!(out.status.success(), "cargo metadata failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "cargo metadata failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let meta: Value = serde_json::from_slice(&out.stdout).expect("metadata is JSON");
     let mut deps = BTreeMap::new();
     for pkg in meta["packages"].as_array().expect("packages") {
@@ -37,10 +47,15 @@ const LEARNERS: [&str; 4] = ["eatc-tensor", "eatc-rl", "eatc-planner", "eatc-env
 fn core_depends_on_no_workspace_crate_and_no_numerics() {
     let deps = workspace_deps();
     let core = &deps["eatc-core"];
-    for bad in ["faer", "rapier2d", "parry3d", "parry2d", "clarabel", "glam", "urdf-rs", "anyhow", "clap"] {
+    for bad in [
+        "faer", "rapier2d", "parry3d", "parry2d", "clarabel", "glam", "urdf-rs", "anyhow", "clap",
+    ] {
         assert!(!core.contains(bad), "eatc-core must not depend on {bad}");
     }
-    assert!(core.iter().all(|d| !d.starts_with("eatc")), "eatc-core depends on {core:?}");
+    assert!(
+        core.iter().all(|d| !d.starts_with("eatc")),
+        "eatc-core depends on {core:?}"
+    );
 }
 
 #[test]
@@ -48,7 +63,10 @@ fn simulators_never_depend_on_learners() {
     let deps = workspace_deps();
     for sim in SIMULATORS {
         let d = &deps[sim];
-        assert!(d.contains("eatc-core"), "{sim} implements eatc-core's traits");
+        assert!(
+            d.contains("eatc-core"),
+            "{sim} implements eatc-core's traits"
+        );
         for l in LEARNERS.iter().chain(SIMULATORS.iter()) {
             assert!(!d.contains(*l), "{sim} must not depend on {l}");
         }

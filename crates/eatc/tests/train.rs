@@ -1,0 +1,269 @@
+//! End-to-end tests of `eatc train` / `eatc eval` at the smoke preset: run
+//! folders, config errors, the ablation switches, resume after SIGKILL and
+//! corrupt checkpoints.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn eatc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_eatc"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let p = std::env::temp_dir().join(format!("eatc-train-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&p);
+    p
+}
+
+fn run(cmd: &mut Command) -> Output {
+    let out = cmd.output().expect("eatc runs");
+    assert!(
+        out.status.success(),
+        "eatc failed: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn train_args(env: &str, out: &Path) -> Vec<String> {
+    [
+        "train",
+        "--env",
+        env,
+        "--preset",
+        "smoke",
+        "--threads",
+        "1",
+        "--quiet",
+        "--out",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .chain([out.display().to_string()])
+    .collect()
+}
+
+fn metrics(dir: &Path) -> Vec<serde_json::Map<String, Value>> {
+    std::fs::read_to_string(dir.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| match serde_json::from_str(l).unwrap() {
+            Value::Object(m) => m,
+            _ => panic!("not an object"),
+        })
+        .collect()
+}
+
+/// Metrics without the wall-clock ones, for run-to-run comparisons.
+fn deterministic(rows: Vec<serde_json::Map<String, Value>>) -> Vec<serde_json::Map<String, Value>> {
+    rows.into_iter()
+        .map(|mut r| {
+            r.retain(|k, _| k != "wall_time" && !k.starts_with("perf/"));
+            r
+        })
+        .collect()
+}
+
+#[test]
+fn smoke_run_writes_a_complete_run_folder() {
+    let dir = tmp("folder");
+    let out = run(eatc()
+        .args(train_args("gridworld-hunting", &dir))
+        .args(["--seed", "1"]));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("success on new environments"));
+    for f in [
+        "config.toml",
+        "meta.json",
+        "metrics.jsonl",
+        "metrics.csv",
+        "summary.json",
+        "checkpoint/COMPLETE",
+    ] {
+        assert!(dir.join(f).exists(), "missing {f}");
+    }
+    let cfg = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    assert!(
+        cfg.contains("method = \"eatc\"") && cfg.contains("[planner]") && cfg.contains("[sac]"),
+        "resolved config: {cfg}"
+    );
+    let rows = metrics(&dir);
+    assert!(rows.len() >= 2, "an evaluation at step 0 and at the end");
+    let last = rows.last().unwrap();
+    for key in [
+        "env_steps",
+        "charts/success_heldout_env",
+        "charts/success_heldout_task",
+        "eg/infeasible_rate",
+        "reach/replans",
+        "planner/cost_measured_l0",
+    ] {
+        assert!(last.contains_key(key), "metrics lack {key}: {last:?}");
+    }
+    // the csv has a header and a line per row
+    let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), rows.len() + 1);
+    // eval on the finished run prints a report
+    let ev = run(eatc().args(["eval", &dir.display().to_string(), "--episodes", "2"]));
+    let report: Value = serde_json::from_slice(&ev.stdout).unwrap();
+    assert_eq!(report["heldout_env"]["tasks"], 2);
+    // a run folder is never overwritten without --force
+    let again = eatc()
+        .args(train_args("gridworld-hunting", &dir))
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+}
+
+#[test]
+fn config_errors_name_the_key() {
+    let dir = tmp("cfg");
+    let out = eatc()
+        .args(train_args("gridworld-hunting", &dir))
+        .args(["--set", "planner.deptj=3"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("planner.deptj"), "{err}");
+    let out = eatc()
+        .args(train_args("gridworld-hunting", &dir))
+        .args(["--set", "trainer.depth=deep"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("trainer.depth"));
+    let f = dir.with_extension("toml");
+    std::fs::write(&f, "[trainer]\nepisodes = 3\n").unwrap();
+    let out = eatc()
+        .args(train_args("gridworld-hunting", &dir))
+        .args(["--config", &f.display().to_string()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("trainer.episodes") && err.contains(&f.display().to_string()),
+        "{err}"
+    );
+    let out = eatc()
+        .args(train_args("gridworld-hunting", &dir))
+        .args(["--method", "poet-ish"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("known: eatc, no-eg, no-planner, sac"));
+    let out = eatc().args(train_args("maze", &dir)).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("gridworld-hunting"));
+}
+
+#[test]
+fn every_benchmark_trains_at_the_smoke_preset_with_every_method() {
+    for env in ["gridworld-scavenging", "pusher", "arm"] {
+        for method in ["eatc", "sac"] {
+            let dir = tmp(&format!("{env}-{method}"));
+            run(eatc().args(train_args(env, &dir)).args([
+                "--method",
+                method,
+                "--set",
+                "trainer.total_env_steps=400",
+            ]));
+            let last = metrics(&dir).pop().unwrap();
+            let proposals = last["eg/proposals"].as_f64().unwrap();
+            assert_eq!(
+                proposals > 0.0,
+                method == "eatc",
+                "{env} {method}: generator proposals {proposals}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_result() {
+    // the uninterrupted reference
+    let full = tmp("resume-full");
+    let extra = [
+        "--seed",
+        "4",
+        "--set",
+        "trainer.total_env_steps=3000",
+        "--set",
+        "trainer.checkpoint_every=300",
+    ];
+    run(eatc()
+        .args(train_args("gridworld-salad", &full))
+        .args(extra));
+    // the same run, killed with SIGKILL after its first checkpoint
+    let killed = tmp("resume-killed");
+    let mut child = eatc()
+        .args(train_args("gridworld-salad", &killed))
+        .args(extra)
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !killed.join("checkpoint/COMPLETE").exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no checkpoint appeared"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    assert!(
+        !killed.join("summary.json").exists(),
+        "the run was killed before it finished"
+    );
+    run(eatc().args([
+        "train",
+        "--quiet",
+        "--resume",
+        &killed.display().to_string(),
+    ]));
+    assert_eq!(
+        deterministic(metrics(&killed)),
+        deterministic(metrics(&full))
+    );
+    let s = |d: &Path| -> Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
+    };
+    assert_eq!(s(&killed)["eval"], s(&full)["eval"]);
+}
+
+#[test]
+fn a_truncated_checkpoint_is_a_clear_error_and_keeps_the_results() {
+    let dir = tmp("corrupt");
+    run(eatc()
+        .args(train_args("gridworld-hunting", &dir))
+        .args(["--set", "trainer.total_env_steps=400"]));
+    let before = std::fs::read_to_string(dir.join("metrics.jsonl")).unwrap();
+    let f = dir.join("checkpoint/agent/actor.safetensors");
+    let f = if f.exists() {
+        f
+    } else {
+        dir.join("checkpoint/trainer.json")
+    };
+    let bytes = std::fs::read(&f).unwrap();
+    std::fs::write(&f, &bytes[..bytes.len() / 3]).unwrap();
+    let out = eatc()
+        .args(["train", "--quiet", "--resume", &dir.display().to_string()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("checkpoint") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("metrics.jsonl")).unwrap(),
+        before,
+        "earlier results intact"
+    );
+    let out = eatc()
+        .args(["eval", &dir.display().to_string()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+}
