@@ -16,6 +16,10 @@ pub struct PlannerConfig {
     /// Initial log-std of the midpoint, in normalised goal units (the goal
     /// box mapped to [−1, 1]). Default −1.5.
     pub init_log_std: f32,
+    /// Learn the log-std by the policy gradient (else it stays at
+    /// `init_log_std`). Default false: with the few midpoints of one episode
+    /// per update, a learned std drifts to its upper clamp.
+    pub learn_log_std: bool,
     /// Lower clamp of the log-std. Default −4.
     pub min_log_std: f32,
     /// Upper clamp of the log-std. Default 0.
@@ -45,6 +49,7 @@ impl Default for PlannerConfig {
             lr: 3e-4,
             cost_lr: 1e-3,
             init_log_std: -1.5,
+            learn_log_std: false,
             min_log_std: -4.0,
             max_log_std: 0.0,
             baseline_decay: 0.9,

@@ -249,10 +249,26 @@ impl PathPlanner {
             let off = self.pi_net.forward(g, &self.pi, xin);
             let midv = g.constant(&mid, n, gd);
             let mean = g.add(midv, off);
-            let ls = g.param(&self.pi, self.log_std);
+            let ls = if self.cfg.learn_log_std {
+                g.param(&self.pi, self.log_std)
+            } else {
+                g.param_frozen(&self.pi, self.log_std)
+            };
             let ls = g.clamp(ls, self.cfg.min_log_std, self.cfg.max_log_std);
+            // log-density with the standardised residual clipped to ±3: the
+            // samples come from the policy of the previous episode, and a
+            // residual far outside the current policy would otherwise dominate
+            // the gradient (a trust region on the mean)
             let s = g.constant(&sample, n, gd);
-            let logp = g.gaussian_log_prob(s, mean, ls);
+            let d = g.sub(s, mean);
+            let nls = g.neg(ls);
+            let inv = g.exp(nls);
+            let z = g.mul(d, inv);
+            let z = g.clamp(z, -3.0, 3.0);
+            let z2 = g.square(z);
+            let t = g.mul_scalar(z2, -0.5);
+            let t = g.sub(t, ls);
+            let logp = g.sum_per_row(t);
             let a = g.constant(&adv, n, 1);
             let w = g.mul(a, logp);
             let loss = g.mean_all(w);

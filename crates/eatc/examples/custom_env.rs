@@ -113,7 +113,7 @@ impl Env for PointMaze {
         let mut t = Rng::seed_from_u64(
             self.seed ^ (split << 32) ^ ((task.env as u64) << 8) ^ (task.task as u64 + salt) ^ 0x77,
         );
-        let mut free = |t: &mut Rng| loop {
+        let free = |t: &mut Rng| loop {
             let p = [t.random_range(0.05..0.95), t.random_range(0.05..0.95)];
             if !Self::blocked(&boxes, p, 0.02) {
                 return p;

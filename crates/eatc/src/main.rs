@@ -66,7 +66,7 @@ enum Command {
 struct EnvArgs {
     /// Registered environment name (see `eatc envs`).
     #[arg(long, value_parser = parse_env)]
-    env: EnvName,
+    env: Option<EnvName>,
     /// Suite seed: every layout and task of the suite is generated from it
     /// (an unsigned 64-bit integer). It also seeds the moving animals.
     #[arg(long, default_value_t = 0, value_parser = parse_seed, allow_hyphen_values = true)]
@@ -84,6 +84,14 @@ struct EnvArgs {
 
 #[derive(Debug, Args)]
 struct RenderArgs {
+    /// A run folder: draw the sub-goal tree of its last checkpointed episode
+    /// over that episode's environment (every layer, or `--layer K`) instead
+    /// of a fresh `--env` state.
+    #[arg(conflicts_with = "env")]
+    run: Option<PathBuf>,
+    /// With a run folder: the tree layer to draw (default: all layers).
+    #[arg(long, requires = "run")]
+    layer: Option<usize>,
     #[command(flatten)]
     env: EnvArgs,
     /// Output file; the extension (.png or .svg) selects the format.
@@ -221,9 +229,68 @@ fn envs() -> Result<()> {
     Ok(())
 }
 
+fn required_env(args: &EnvArgs) -> Result<EnvName> {
+    args.env.ok_or_else(|| {
+        anyhow::anyhow!(
+            "--env is required; known environments: {}",
+            EnvName::known()
+        )
+    })
+}
+
+fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
+    let dir = run_dir::RunDir::open(run)?;
+    let text = std::fs::read_to_string(dir.file("config.toml"))?;
+    let cfg: config::RunConfig = toml::from_str(&text)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.file("config.toml").display()))?;
+    let ck = dir
+        .checkpoint()
+        .ok_or_else(|| anyhow::anyhow!("{} has no complete checkpoint", run.display()))?;
+    let path = ck.join("trainer.json");
+    let state: eatc_core::trainer::TrainerState =
+        serde_json::from_str(&std::fs::read_to_string(&path)?)
+            .map_err(|e| anyhow::anyhow!("checkpoint file {} is corrupt: {e}", path.display()))?;
+    let Some(task) = state.last_task else {
+        bail!("{}: the run has not finished an episode yet", run.display());
+    };
+    let name: EnvName = cfg
+        .run
+        .env
+        .parse()
+        .map_err(|e: String| anyhow::anyhow!(e))?;
+    let mut loaded = name.build_from(&cfg)?;
+    let env = loaded.as_dyn();
+    let mut rng = rng_from_seed(cfg.run.seed);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    env.reset(task, &mut rng, &mut obs);
+    let layers: Vec<usize> = match args.layer {
+        Some(k) if k < state.last_tree.len() => vec![k],
+        Some(k) => bail!(
+            "layer {k} does not exist; the tree has layers 0..={}",
+            state.last_tree.len().saturating_sub(1)
+        ),
+        None => (0..state.last_tree.len()).collect(),
+    };
+    let overlay = Overlay {
+        paths: layers.iter().map(|k| state.last_tree[*k].clone()).collect(),
+        previous_params: None,
+    };
+    let mut scene = env.render(&overlay);
+    scene.caption = format!(
+        "{} | episode {} | {:?} | layers {:?}",
+        scene.caption, state.episodes, task, layers
+    );
+    draw::save(&scene, &args.out, args.width)?;
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
+
 fn render(args: &RenderArgs) -> Result<()> {
     draw::Format::of(&args.out)?;
-    let mut loaded = args.env.env.build(args.env.seed)?;
+    if let Some(run) = &args.run {
+        return render_run(args, run);
+    }
+    let mut loaded = required_env(&args.env)?.build(args.env.seed)?;
     let env = loaded.as_dyn();
     let task = registry::task_ref(env, args.env.split, args.env.index, args.env.task)?;
     let spec = env.spec().clone();
@@ -245,7 +312,7 @@ fn render(args: &RenderArgs) -> Result<()> {
 }
 
 fn play(args: &PlayArgs) -> Result<()> {
-    let mut loaded = args.env.env.build(args.env.seed)?;
+    let mut loaded = required_env(&args.env)?.build(args.env.seed)?;
     let task = registry::task_ref(
         loaded.as_dyn(),
         args.env.split,

@@ -217,6 +217,22 @@ pub fn task_ref(
 }
 
 impl EnvName {
+    /// Build the environment with a run's environment sections.
+    pub fn build_from(self, cfg: &crate::config::RunConfig) -> Result<LoadedEnv> {
+        Ok(match self {
+            EnvName::Pusher => {
+                LoadedEnv::Pusher(Box::new(eatc_pusher::PusherEnv::new(cfg.pusher.clone())?))
+            }
+            EnvName::Arm => LoadedEnv::Arm(Box::new(eatc_arm::ArmEnv::new(cfg.arm.clone())?)),
+            grid => {
+                let kind = grid
+                    .grid_kind()
+                    .expect("the remaining names are gridworld tasks");
+                LoadedEnv::Grid(Box::new(GridEnv::new(kind, cfg.gridworld.clone())?))
+            }
+        })
+    }
+
     /// The gridworld task of a gridworld name.
     pub fn grid_kind(self) -> Option<TaskKind> {
         match self {

@@ -109,6 +109,17 @@ fn smoke_run_writes_a_complete_run_folder() {
     let ev = run(eatc().args(["eval", &dir.display().to_string(), "--episodes", "2"]));
     let report: Value = serde_json::from_slice(&ev.stdout).unwrap();
     assert_eq!(report["heldout_env"]["tasks"], 2);
+    // the last episode's sub-goal tree drawn over its environment
+    let png = dir.with_extension("png");
+    run(eatc().args([
+        "render",
+        &dir.display().to_string(),
+        "--layer",
+        "2",
+        "--out",
+        &png.display().to_string(),
+    ]));
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
     // a run folder is never overwritten without --force
     let again = eatc()
         .args(train_args("gridworld-hunting", &dir))

@@ -36,6 +36,10 @@ pub(super) struct SubtaskResult {
 /// Per-attempt bookkeeping of a layer: costs per (phase, segment).
 struct LayerCosts {
     costs: Vec<Vec<Option<f32>>>,
+    /// Cost of an unexecuted segment for the logged layer cost: the failure
+    /// cost when the layer was given up or cut, 0 when the task was solved
+    /// before reaching it.
+    unexecuted: f32,
 }
 
 impl<E, A, P, G> Trainer<E, A, P, G>
@@ -178,14 +182,19 @@ where
             )?;
             trees.push(tree);
         }
-        self.state.last_tree = (0..=depth).map(|k| trees[0].layer_points(k)).collect();
+        self.state.last_tree = (0..=depth)
+            .map(|k| trees.iter().flat_map(|t| t.layer_points(k)).collect())
+            .collect();
+        self.state.last_task = Some(task);
 
         // --- bottom-up (Alg. 5) -----------------------------------------------
         let mut measured: Vec<Vec<Vec<Option<f32>>>> = vec![Vec::new(); depth + 1];
+        let mut unexecuted = vec![0.0f32; depth + 1];
         let mut solved0 = false;
         for k in (0..=depth).rev() {
             let (solved, costs) = self.run_layer(k, &trees, &e0, &ctx)?;
             measured[k] = costs.costs;
+            unexecuted[k] = costs.unexecuted;
             if k == 0 {
                 solved0 = solved;
             }
@@ -202,7 +211,9 @@ where
         let mids = charge_midpoints(&pending, &trees, &measured, &ctx, |a, b| {
             planner.segment_cost(a, b, &ctx)
         });
-        // per-layer measured vs predicted cost of the whole layer path (paper Fig. 5b)
+        // per-layer measured vs predicted cost of the whole layer path (paper
+        // Fig. 5b); a segment the layer never reached counts as failed (or 0
+        // when the task was solved first), so the measured cost needs no model
         for k in 0..=depth {
             let (mut meas, mut pred) = (0.0f64, 0.0f64);
             for (phase, tree) in trees.iter().enumerate() {
@@ -215,7 +226,7 @@ where
                     meas += measured[k]
                         .get(phase)
                         .and_then(|c| c.get(seg).copied().flatten())
-                        .map_or(p, f64::from);
+                        .map_or(unexecuted[k] as f64, f64::from);
                 }
             }
             let slot = &mut self.state.counters.layer_costs[k];
@@ -379,7 +390,18 @@ where
                     self.state.counters.eg_stats = stats;
                 }
             }
-            return Ok((solved, LayerCosts { costs: acc }));
+            let unexecuted = if solved {
+                0.0
+            } else {
+                budget as f32 * (1.0 + self.cfg.failure_penalty)
+            };
+            return Ok((
+                solved,
+                LayerCosts {
+                    costs: acc,
+                    unexecuted,
+                },
+            ));
         }
     }
 

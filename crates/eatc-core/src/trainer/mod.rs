@@ -116,9 +116,12 @@ pub struct TrainerState {
     pub midpoints: Vec<MidpointSample>,
     /// Counters since the last evaluation.
     pub counters: Counters,
-    /// Sub-goal points of every layer of the last episode's first phase (for
-    /// rendering), per layer.
+    /// Sub-goal points of every layer of the last episode (all phases in
+    /// order), per layer — for rendering.
     pub last_tree: Vec<Vec<Vec<f32>>>,
+    /// The task of the last episode.
+    #[serde(default)]
+    pub last_task: Option<crate::TaskRef>,
 }
 
 /// What one [`Trainer::train_task`] call did.
@@ -166,6 +169,7 @@ where
             midpoints: Vec::new(),
             counters: Counters::default(),
             last_tree: Vec::new(),
+            last_task: None,
         };
         Trainer {
             env,

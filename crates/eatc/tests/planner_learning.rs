@@ -1,0 +1,110 @@
+//! Learning check of the planner (issue: "the planner's measured cost per
+//! layer falls over training on a gridworld task"). The agent is a fixed
+//! greedy controller — it walks straight at its sub-goal and gets stuck on
+//! walls, trees and stones — so every change in the measured cost comes from
+//! where the real `PathPlanner` puts the sub-goals: it must learn to route them
+//! around obstacles. No generator (`no-eg`), real trainer, real gridworld.
+
+use eatc_core::testing::CountingGenerator;
+use eatc_core::trainer::{Method, Trainer, TrainerConfig};
+use eatc_core::{ActMode, Agent, Env, Rng, Stats, TrainError, Transition};
+use eatc_gridworld::{GridConfig, GridEnv, TaskKind};
+use eatc_planner::{PathPlanner, PlannerConfig};
+
+/// Greedy: reduce the larger of |dx|, |dy| (read from the input's
+/// `goal − achieved` tail); next to the target, try picking up / placing.
+#[derive(Default)]
+struct Greedy {
+    t: usize,
+}
+
+impl Agent for Greedy {
+    fn act(&mut self, input: &[f32], _: ActMode, _: &mut Rng, a: &mut [f32]) {
+        self.t += 1;
+        let (dx, dy) = (input[input.len() - 2], input[input.len() - 1]);
+        // actions: 0 W, 1 E, 2 N (+y), 3 S (−y), 4 pick up, 5 place
+        let step = if dx.abs() >= dy.abs() {
+            if dx < 0.0 {
+                0
+            } else {
+                1
+            }
+        } else if dy > 0.0 {
+            2
+        } else {
+            3
+        };
+        let adjacent = dx.abs() + dy.abs() <= 1.5;
+        a[0] = match (adjacent, self.t % 3) {
+            (true, 1) => 4.0,
+            (true, 2) => 5.0,
+            _ => step as f32,
+        };
+    }
+    fn observe(&mut self, _: &Transition<'_>) {}
+    fn train(&mut self, _: usize, _: &mut Rng) -> Result<Stats, TrainError> {
+        Ok(Stats::default())
+    }
+}
+
+#[test]
+fn planner_measured_cost_falls_on_a_gridworld_task() {
+    // one training task, practised repeatedly (as Alg. 3 does for n episodes).
+    // Suite seeds 3, 4 and 5 all pass; on seeds 6 and 7 the greedy controller
+    // cannot complete a key step from any side, every segment costs the
+    // failure cost and there is nothing for the planner to learn.
+    let grid = GridConfig {
+        seed: 3,
+        train_envs: 1,
+        tasks_per_train_env: 1,
+        ..GridConfig::default()
+    };
+    let env = GridEnv::new(TaskKind::Salad, grid).unwrap();
+    let spec = env.spec().clone();
+    let mut rng = eatc_core::rng_from_seed(1);
+    let pcfg = PlannerConfig {
+        lr: 3e-3,
+        policy_steps: 2,
+        ..PlannerConfig::default()
+    };
+    let planner = PathPlanner::new(
+        pcfg,
+        &spec.goal,
+        spec.context_dim,
+        spec.goal_tolerance,
+        &mut rng,
+    )
+    .unwrap();
+    let cfg = TrainerConfig {
+        method: Method::NoEg,
+        depth: 2,
+        max_replans: 0,
+        episodes_per_task: 4,
+        total_env_steps: u64::MAX,
+        ..TrainerConfig::default()
+    };
+    let mut tr = Trainer::new(
+        env,
+        Greedy::default(),
+        planner,
+        CountingGenerator::default(),
+        cfg,
+        7,
+    );
+    // measured cost of the bottom layer, averaged over blocks of tasks
+    let block = |tr: &mut Trainer<_, _, _, _>, tasks: usize| {
+        for _ in 0..tasks {
+            tr.train_task().unwrap();
+        }
+        let c = tr.take_counters();
+        let (meas, _, n) = c.layer_costs[2];
+        meas / n as f64
+    };
+    let first = block(&mut tr, 10);
+    let later: Vec<f64> = (0..7).map(|_| block(&mut tr, 10)).collect();
+    let last = later[4..].iter().sum::<f64>() / 3.0;
+    assert!(
+        last < 0.93 * first,
+        "bottom-layer measured cost {first:.1} -> {later:.1?}"
+    );
+}
