@@ -124,9 +124,7 @@ impl RunConfig {
                 t.eval_tasks = 20;
                 t.checkpoint_every = 10_000;
                 t.depth = 2;
-                for h in [&mut c.sac.hidden] {
-                    *h = vec![128, 128];
-                }
+                c.sac.hidden = vec![128, 128];
                 c.sac.batch_size = 128;
                 c.sac.learning_starts = 500;
                 c.sac.buffer_capacity = 100_000;
