@@ -38,84 +38,52 @@ fn unused_rng() -> Rng {
     eatc_core::rng_from_seed(0)
 }
 
-impl Agent for Sac {
-    fn act(&mut self, input: &[f32], mode: ActMode, rng: &mut Rng, action: &mut [f32]) {
-        Sac::act(self, input, mode, rng, action);
-    }
+/// `Agent` and `Persist` for a SAC learner (`Sac`, `DiscreteSac`: the same
+/// inherent API); `$q_mean` adds the continuous learner's mean Q to the stats.
+macro_rules! sac_agent {
+    ($ty:ty $(, $q_mean:ident)?) => {
+        impl Agent for $ty {
+            fn act(&mut self, input: &[f32], mode: ActMode, rng: &mut Rng, action: &mut [f32]) {
+                <$ty>::act(self, input, mode, rng, action);
+            }
 
-    fn observe(&mut self, t: &eatc_core::Transition<'_>) {
-        self.store(&rl_transition(t));
-    }
+            fn observe(&mut self, t: &eatc_core::Transition<'_>) {
+                self.store(&rl_transition(t));
+            }
 
-    fn train(&mut self, steps: usize, rng: &mut Rng) -> Result<Stats, TrainError> {
-        let mut stats = Stats::default();
-        if !self.learning_started() {
-            return Ok(stats);
+            fn train(&mut self, steps: usize, rng: &mut Rng) -> Result<Stats, TrainError> {
+                let mut stats = Stats::default();
+                if !self.learning_started() {
+                    return Ok(stats);
+                }
+                let mut last = None;
+                for _ in 0..steps {
+                    last = Some(self.update(rng).map_err(train_err)?);
+                }
+                if let Some(s) = last {
+                    stats.set("critic_loss", s.critic_loss as f64);
+                    stats.set("actor_loss", s.actor_loss as f64);
+                    stats.set("alpha", s.alpha as f64);
+                    stats.set("entropy", s.entropy as f64);
+                    $(stats.set(stringify!($q_mean), s.$q_mean as f64);)?
+                }
+                Ok(stats)
+            }
         }
-        let mut last = None;
-        for _ in 0..steps {
-            last = Some(self.update(rng).map_err(train_err)?);
+
+        impl Persist for $ty {
+            fn save(&self, dir: &Path) -> Result<(), PersistError> {
+                <$ty>::save(self, dir, &unused_rng(), ReplaySave::Include).map_err(|e| persist_err(dir, e))
+            }
+
+            fn load(&mut self, dir: &Path) -> Result<(), PersistError> {
+                let (loaded, _) = <$ty>::load(dir).map_err(|e| persist_err(dir, e))?;
+                *self = loaded;
+                Ok(())
+            }
         }
-        if let Some(s) = last {
-            stats.set("critic_loss", s.critic_loss as f64);
-            stats.set("actor_loss", s.actor_loss as f64);
-            stats.set("alpha", s.alpha as f64);
-            stats.set("entropy", s.entropy as f64);
-            stats.set("q_mean", s.q_mean as f64);
-        }
-        Ok(stats)
-    }
+    };
 }
 
-impl Agent for DiscreteSac {
-    fn act(&mut self, input: &[f32], mode: ActMode, rng: &mut Rng, action: &mut [f32]) {
-        DiscreteSac::act(self, input, mode, rng, action);
-    }
-
-    fn observe(&mut self, t: &eatc_core::Transition<'_>) {
-        self.store(&rl_transition(t));
-    }
-
-    fn train(&mut self, steps: usize, rng: &mut Rng) -> Result<Stats, TrainError> {
-        let mut stats = Stats::default();
-        if !self.learning_started() {
-            return Ok(stats);
-        }
-        let mut last = None;
-        for _ in 0..steps {
-            last = Some(self.update(rng).map_err(train_err)?);
-        }
-        if let Some(s) = last {
-            stats.set("critic_loss", s.critic_loss as f64);
-            stats.set("actor_loss", s.actor_loss as f64);
-            stats.set("alpha", s.alpha as f64);
-            stats.set("entropy", s.entropy as f64);
-        }
-        Ok(stats)
-    }
-}
-
-impl Persist for Sac {
-    fn save(&self, dir: &Path) -> Result<(), PersistError> {
-        Sac::save(self, dir, &unused_rng(), ReplaySave::Include).map_err(|e| persist_err(dir, e))
-    }
-
-    fn load(&mut self, dir: &Path) -> Result<(), PersistError> {
-        let (loaded, _) = Sac::load(dir).map_err(|e| persist_err(dir, e))?;
-        *self = loaded;
-        Ok(())
-    }
-}
-
-impl Persist for DiscreteSac {
-    fn save(&self, dir: &Path) -> Result<(), PersistError> {
-        DiscreteSac::save(self, dir, &unused_rng(), ReplaySave::Include)
-            .map_err(|e| persist_err(dir, e))
-    }
-
-    fn load(&mut self, dir: &Path) -> Result<(), PersistError> {
-        let (loaded, _) = DiscreteSac::load(dir).map_err(|e| persist_err(dir, e))?;
-        *self = loaded;
-        Ok(())
-    }
-}
+sac_agent!(Sac, q_mean);
+sac_agent!(DiscreteSac);

@@ -65,31 +65,27 @@ pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
                 .context("building the discrete SAC agent")?;
             go(env, agent, cfg, &mut rng, job)
         }
-        EnvName::Pusher => {
-            let env = eatc_pusher::PusherEnv::new(cfg.pusher.clone())?;
-            let agent = Sac::new(
-                cfg.sac.clone(),
-                agent_input_dim(&env),
-                &env.spec().action.clone(),
-                0,
-                &mut rng,
-            )
-            .context("building the SAC agent")?;
-            go(env, agent, cfg, &mut rng, job)
-        }
-        EnvName::Arm => {
-            let env = eatc_arm::ArmEnv::new(cfg.arm.clone())?;
-            let agent = Sac::new(
-                cfg.sac.clone(),
-                agent_input_dim(&env),
-                &env.spec().action.clone(),
-                0,
-                &mut rng,
-            )
-            .context("building the SAC agent")?;
-            go(env, agent, cfg, &mut rng, job)
-        }
+        EnvName::Pusher => continuous(
+            eatc_pusher::PusherEnv::new(cfg.pusher.clone())?,
+            cfg,
+            &mut rng,
+            job,
+        ),
+        EnvName::Arm => continuous(eatc_arm::ArmEnv::new(cfg.arm.clone())?, cfg, &mut rng, job),
     }
+}
+
+/// A continuous-action environment: SAC agent.
+fn continuous<E: Perturbable + Restore>(
+    env: E,
+    cfg: &RunConfig,
+    rng: &mut eatc_core::Rng,
+    job: Job<'_>,
+) -> Result<Outcome> {
+    let action = env.spec().action.clone();
+    let agent = Sac::new(cfg.sac.clone(), agent_input_dim(&env), &action, 0, rng)
+        .context("building the SAC agent")?;
+    go(env, agent, cfg, rng, job)
 }
 
 fn go<E, A>(
