@@ -1,6 +1,6 @@
 //! Random rollouts of the arm environment: episode returns, lengths, collisions.
 //!
-//! `cargo run --release -p eatc-arm --example random_rollout -- [episodes] [seed]`
+//! `cargo run --release -p eatc-arm --example arm_random_rollout -- [episodes] [seed]`
 #![allow(clippy::print_stdout, reason = "an example prints its results")]
 
 use eatc_arm::{ArmConfig, ArmEnv};

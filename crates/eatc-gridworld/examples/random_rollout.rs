@@ -1,7 +1,7 @@
 //! A random-policy rollout on each task, printed as text: the episode's
 //! return, length and outcome, and the final state as an ASCII grid.
 //!
-//! `cargo run -p eatc-gridworld --example random_rollout [-- SEED]`
+//! `cargo run -p eatc-gridworld --example gridworld_random_rollout [-- SEED]`
 #![allow(clippy::print_stdout, reason = "an example prints its result")]
 
 use eatc_core::{rng_from_seed, Env, GoalEnv, Split, TaskRef};

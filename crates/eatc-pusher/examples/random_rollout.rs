@@ -1,6 +1,6 @@
 //! Random-action rollouts of the pusher: episode returns, lengths, phases.
 //!
-//! `cargo run --release -p eatc-pusher --example random_rollout -- [episodes] [seed]`
+//! `cargo run --release -p eatc-pusher --example pusher_random_rollout -- [episodes] [seed]`
 #![allow(clippy::print_stdout, reason = "an example reports on stdout")]
 
 use eatc_core::{rng_from_seed, Env, GoalEnv, Split};
