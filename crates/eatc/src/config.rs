@@ -124,15 +124,7 @@ impl RunConfig {
                 t.eval_tasks = 20;
                 t.checkpoint_every = 10_000;
                 t.depth = 2;
-                c.sac.hidden = vec![128, 128];
-                c.sac.batch_size = 128;
-                c.sac.learning_starts = 500;
-                c.sac.buffer_capacity = 100_000;
-                c.discrete_sac.batch_size = 128;
-                c.discrete_sac.learning_starts = 500;
-                c.discrete_sac.buffer_capacity = 100_000;
-                c.planner.hidden = vec![64, 64];
-                c.envgen.a2c.hidden = vec![64, 64];
+                c.shrink_learners(128, 128, 500, 100_000, 64);
             }
             Preset::Smoke => {
                 t.total_env_steps = 1_200;
@@ -141,19 +133,34 @@ impl RunConfig {
                 t.checkpoint_every = 400;
                 t.depth = 2;
                 t.episodes_per_task = 2;
-                c.sac.hidden = vec![32, 32];
-                c.sac.batch_size = 32;
-                c.sac.learning_starts = 100;
-                c.sac.buffer_capacity = 5_000;
-                c.discrete_sac.batch_size = 32;
-                c.discrete_sac.learning_starts = 100;
-                c.discrete_sac.buffer_capacity = 5_000;
-                c.planner.hidden = vec![16, 16];
+                c.shrink_learners(32, 32, 100, 5_000, 16);
                 c.planner.cost_min_data = 16;
-                c.envgen.a2c.hidden = vec![16, 16];
             }
         }
         c
+    }
+
+    /// Smaller learners for the short presets: continuous-SAC hidden width
+    /// (two layers), SAC minibatch, warm-up and replay capacity (both SACs),
+    /// and the planner's and generator's hidden width (two layers). The
+    /// discrete agent keeps the paper's grid network.
+    fn shrink_learners(
+        &mut self,
+        sac_width: usize,
+        batch: usize,
+        warmup: usize,
+        buffer: usize,
+        aux_width: usize,
+    ) {
+        self.sac.hidden = vec![sac_width; 2];
+        self.sac.batch_size = batch;
+        self.sac.learning_starts = warmup;
+        self.sac.buffer_capacity = buffer;
+        self.discrete_sac.batch_size = batch;
+        self.discrete_sac.learning_starts = warmup;
+        self.discrete_sac.buffer_capacity = buffer;
+        self.planner.hidden = vec![aux_width; 2];
+        self.envgen.a2c.hidden = vec![aux_width; 2];
     }
 
     /// Set the thread count of every learner.

@@ -155,15 +155,16 @@ where
         let state = serde_json::to_string(tr.state()).context("serialising the trainer state")?;
         std::fs::write(ck.join("trainer.json"), state)?;
         std::fs::write(ck.join("loop.json"), serde_json::to_string(ls)?)?;
-        for (name, f) in [("agent", 0), ("planner", 1), ("envgen", 2)] {
+        let parts: [(&str, &dyn Persist); 3] = [
+            ("agent", &tr.agent),
+            ("planner", &tr.planner),
+            ("envgen", &tr.generator),
+        ];
+        for (name, part) in parts {
             let sub = ck.join(name);
             std::fs::create_dir_all(&sub)?;
-            match f {
-                0 => tr.agent.save(&sub),
-                1 => tr.planner.save(&sub),
-                _ => tr.generator.save(&sub),
-            }
-            .map_err(|e| anyhow!("saving the {name}: {e}"))?;
+            part.save(&sub)
+                .map_err(|e| anyhow!("saving the {name}: {e}"))?;
         }
         Ok(())
     })?;
@@ -196,15 +197,15 @@ where
             ck.join("loop.json").display()
         )
     })?;
-    tr.agent
-        .load(&ck.join("agent"))
-        .map_err(|e| anyhow!("loading the agent checkpoint: {e}"))?;
-    tr.planner
-        .load(&ck.join("planner"))
-        .map_err(|e| anyhow!("loading the planner checkpoint: {e}"))?;
-    tr.generator
-        .load(&ck.join("envgen"))
-        .map_err(|e| anyhow!("loading the generator checkpoint: {e}"))?;
+    let parts: [(&str, &str, &mut dyn Persist); 3] = [
+        ("agent", "agent", &mut tr.agent),
+        ("planner", "planner", &mut tr.planner),
+        ("envgen", "generator", &mut tr.generator),
+    ];
+    for (dir, label, part) in parts {
+        part.load(&ck.join(dir))
+            .map_err(|e| anyhow!("loading the {label} checkpoint: {e}"))?;
+    }
     tr.set_state(state);
     Ok(ls)
 }
