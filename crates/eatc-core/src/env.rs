@@ -185,6 +185,13 @@ pub trait GoalEnv: Env {
     fn project_subgoal(&self, g: &mut [f32]) {
         self.spec().goal.clip(g);
     }
+    /// Restart the horizon's step count without touching the state, so that a
+    /// non-episodic method (Ecological RL) can keep acting past the horizon
+    /// without a reset. Returns `false` (and does nothing) when the
+    /// environment does not support it. Default: unsupported.
+    fn extend_horizon(&mut self) -> bool {
+        false
+    }
 }
 
 /// Result of an environment generator's proposal.
@@ -222,6 +229,24 @@ pub trait EnvParams: Env {
     /// Set θ (clipped into bounds) on the current task. An infeasible θ is
     /// rejected and the environment is left unchanged.
     fn set_params(&mut self, theta: &[f32]) -> Perturbation;
+    /// Bounds of the task parameters (start, object and goal positions) a
+    /// curriculum may also control (ALP-GMM "control all", paper Table 11), or
+    /// `None` when the environment does not expose them. Default: `None`.
+    fn task_param_space(&self) -> Option<&Space> {
+        None
+    }
+    /// Write the current task parameters into `out` (length of
+    /// [`EnvParams::task_param_space`]). Default: nothing.
+    fn task_params(&self, out: &mut [f32]) {
+        let _ = out;
+    }
+    /// Set the task parameters (clipped into bounds) after a reset; an
+    /// infeasible setting is rejected and the task left unchanged. Default:
+    /// rejected.
+    fn set_task_params(&mut self, p: &[f32]) -> Perturbation {
+        let _ = p;
+        Perturbation::RevertedInfeasible
+    }
 }
 
 /// Save and restore the whole simulator state (the bottom-up pass restores E_0

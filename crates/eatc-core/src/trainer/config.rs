@@ -2,9 +2,12 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Which components are on (paper Table 2). Ablations are switches of the same
-/// trainer, not separate code paths.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// The training method: EAT-C, its ablations (paper Table 2) and the baselines
+/// (paper §5, SPEC §6). Ablations are switches of the same trainer; baselines
+/// either drive the trainer through a [`crate::trainer::Teacher`] or are
+/// strategies of their own (crate `eatc-baselines`), all behind
+/// [`crate::trainer::Strategy`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// Full EAT-C: planner (depth K) and environment generator.
@@ -15,20 +18,65 @@ pub enum Method {
     NoPlanner,
     /// Plain goal-conditioned SAC: neither planner nor generator.
     Sac,
+    /// SGT-PG (Jurgenson 2020): the sub-goal tree planner trained on the costs
+    /// of the agent following its bottom layer; no generator, no bottom-up
+    /// curriculum, no REACH.
+    SgtPg,
+    /// ALP-GMM (Portelas 2019) over the environment parameters θ.
+    AlpGmm,
+    /// ALP-GMM controlling θ and the task's start, object and goal (paper Table 11).
+    AlpGmmAll,
+    /// POET (Wang 2019) adapted to SAC: a population of environment–agent pairs.
+    Poet,
+    /// EAT-C with its generator replaced by POET's environment mutation (paper Table 10).
+    EatcEgPoet,
+    /// Ecological RL (Co-Reyes 2020): non-episodic training in a changing environment.
+    Ecological,
+    /// Hierarchical RL: a high-level policy proposing sub-goals every c steps.
+    Hrl,
+    /// Value-disagreement goal curriculum (Zhang et al. 2020).
+    Vds,
 }
 
 impl Method {
-    /// All methods, in the paper's Table 2 order.
-    pub const ALL: [Method; 4] = [Method::Eatc, Method::NoEg, Method::NoPlanner, Method::Sac];
+    /// All methods: the paper's Table 2 order, then the baselines.
+    pub const ALL: [Method; 12] = [
+        Method::Eatc,
+        Method::NoEg,
+        Method::NoPlanner,
+        Method::Sac,
+        Method::SgtPg,
+        Method::AlpGmm,
+        Method::AlpGmmAll,
+        Method::Poet,
+        Method::EatcEgPoet,
+        Method::Ecological,
+        Method::Hrl,
+        Method::Vds,
+    ];
 
-    /// Whether the environment generator perturbs sub-tasks.
+    /// Whether an environment generator perturbs sub-tasks.
     pub fn uses_generator(self) -> bool {
-        matches!(self, Method::Eatc | Method::NoPlanner)
+        matches!(self, Method::Eatc | Method::NoPlanner | Method::EatcEgPoet)
     }
 
     /// Whether the planner builds a sub-goal tree.
     pub fn uses_planner(self) -> bool {
-        matches!(self, Method::Eatc | Method::NoEg)
+        matches!(
+            self,
+            Method::Eatc | Method::NoEg | Method::SgtPg | Method::EatcEgPoet
+        )
+    }
+
+    /// Whether training traverses every layer bottom-up (Alg. 5); SGT-PG runs
+    /// the bottom layer only.
+    pub fn bottom_up(self) -> bool {
+        self != Method::SgtPg
+    }
+
+    /// Whether REACH re-plans failed sub-tasks.
+    pub fn uses_reach(self) -> bool {
+        self.uses_planner() && self.bottom_up()
     }
 
     /// The name used on the command line and in run folders.
@@ -38,6 +86,14 @@ impl Method {
             Method::NoEg => "no-eg",
             Method::NoPlanner => "no-planner",
             Method::Sac => "sac",
+            Method::SgtPg => "sgt-pg",
+            Method::AlpGmm => "alp-gmm",
+            Method::AlpGmmAll => "alp-gmm-all",
+            Method::Poet => "poet",
+            Method::EatcEgPoet => "eatc-eg-poet",
+            Method::Ecological => "ecological",
+            Method::Hrl => "hrl",
+            Method::Vds => "vds",
         }
     }
 }

@@ -1,10 +1,10 @@
 //! One training episode: top-down construction (Alg. 4), bottom-up traversal
 //! with the generator and REACH (Alg. 5), and the planner's credit assignment.
 
-use super::{agent_input, subtask_budget, Trainer};
+use super::{subtask_budget, EpisodeOutcome, SubtaskResult, Trainer};
 use crate::{
     ActMode, Agent, EnvGenerator, MidpointSample, Perturbable, Perturbation, Planner, Restore,
-    SegmentRecord, TaskRef, TrainError, Transition,
+    SegmentRecord, TaskRef, TrainError,
 };
 
 /// One entry of a layer's working sequence of sub-goals.
@@ -22,17 +22,6 @@ pub(super) struct Item {
     pub target: bool,
 }
 
-/// Result of one sub-task.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct SubtaskResult {
-    pub steps: usize,
-    pub reached: bool,
-    pub env_ended: bool,
-    pub solved: bool,
-    pub reward: f32,
-    pub collided: bool,
-}
-
 /// Per-attempt bookkeeping of a layer: costs per (phase, segment).
 struct LayerCosts {
     costs: Vec<Vec<Option<f32>>>,
@@ -40,6 +29,8 @@ struct LayerCosts {
     /// cost when the layer was given up or cut, 0 when the task was solved
     /// before reaching it.
     unexecuted: f32,
+    /// Environment return of the layer's last attempt.
+    ret: f32,
 }
 
 impl<E, A, P, G> Trainer<E, A, P, G>
@@ -66,8 +57,8 @@ where
         items
     }
 
-    /// Run the agent toward `goal` for up to `budget` steps. With
-    /// `learn = true` transitions are stored and actions explore.
+    /// Run the agent toward `goal` for up to `budget` steps (see
+    /// [`super::run_subtask`]); training steps are counted and shown to the teacher.
     pub(super) fn run_subtask(
         &mut self,
         goal: &[f32],
@@ -76,82 +67,26 @@ where
         layer: usize,
         learn: bool,
     ) -> SubtaskResult {
-        let spec = self.env.spec();
-        let (od, gd, ad) = (
-            spec.observation.flat_dim(),
-            spec.goal.flat_dim(),
-            spec.action.flat_dim(),
+        let teacher = &mut self.teacher;
+        let r = super::run_subtask(
+            &mut self.env,
+            &mut self.agent,
+            &mut self.state.rng,
+            goal,
+            target,
+            budget,
+            layer,
+            learn,
+            &mut |t| {
+                if let Some(tc) = teacher.as_mut() {
+                    tc.observe(t);
+                }
+            },
         );
-        let eps = spec.goal_tolerance;
-        let id = od + 2 * gd;
-        let mut obs = vec![0.0; od];
-        let mut achieved = vec![0.0; gd];
-        let mut input = vec![0.0; id];
-        let mut next_input = vec![0.0; id];
-        let mut action = vec![0.0; ad];
-        let mode = if learn {
-            ActMode::Explore
-        } else {
-            ActMode::Deterministic
-        };
-        self.env.observe(&mut obs);
-        self.env.achieved_goal(&mut achieved);
-        agent_input(&obs, goal, &achieved, &mut input);
-        let start_phase = self.env.phase();
-        let mut reward_sum = 0.0;
-        for step in 1..=budget {
-            self.agent
-                .act(&input, mode, &mut self.state.rng, &mut action);
-            let out = self.env.step(&action, &mut self.state.rng, &mut obs);
-            self.env.achieved_goal(&mut achieved);
-            let advanced = self.env.phase() > start_phase;
-            let reached_goal = if target {
-                advanced
-            } else {
-                !advanced && self.env.goal_distance(&achieved, goal) <= eps
-            };
-            reward_sum += out.reward;
-            if learn {
-                self.state.env_steps += 1;
-                let bonus = if reached_goal {
-                    self.env.subgoal_reward(layer)
-                } else {
-                    0.0
-                };
-                agent_input(&obs, goal, &achieved, &mut next_input);
-                let terminated = out.terminated || reached_goal;
-                let truncated = !terminated && (out.truncated || step == budget || advanced);
-                self.agent.observe(&Transition {
-                    obs: &input,
-                    action: &action,
-                    reward: out.reward + bonus,
-                    next_obs: &next_input,
-                    terminated,
-                    truncated,
-                });
-                std::mem::swap(&mut input, &mut next_input);
-            } else {
-                agent_input(&obs, goal, &achieved, &mut input);
-            }
-            if out.terminated || out.truncated || reached_goal || advanced {
-                return SubtaskResult {
-                    steps: step,
-                    reached: reached_goal || advanced,
-                    env_ended: out.terminated || out.truncated,
-                    solved: out.success,
-                    reward: reward_sum,
-                    collided: self.env.collided(),
-                };
-            }
+        if learn {
+            self.state.env_steps += r.steps as u64;
         }
-        SubtaskResult {
-            steps: budget,
-            reached: false,
-            env_ended: false,
-            solved: false,
-            reward: reward_sum,
-            collided: false,
-        }
+        r
     }
 
     /// One episode on `task`; returns whether layer 0 solved it.
@@ -160,7 +95,16 @@ where
         let gd = spec.goal.flat_dim();
         let mut obs = vec![0.0; spec.observation.flat_dim()];
         self.env.reset(task, &mut self.state.rng, &mut obs);
+        if let Some(t) = self.teacher.as_mut() {
+            if let Some(p) = t.prepare(&mut self.env, &mut self.state.rng) {
+                self.state.counters.proposals += 1;
+                if p == Perturbation::RevertedInfeasible {
+                    self.state.counters.infeasible += 1;
+                }
+            }
+        }
         let e0 = self.env.save_state();
+        let steps_before = self.state.env_steps;
         let mut ctx = vec![0.0; spec.context_dim];
         self.env.context(&mut ctx);
         let depth = self.cfg.effective_depth();
@@ -191,13 +135,29 @@ where
         let mut measured: Vec<Vec<Vec<Option<f32>>>> = vec![Vec::new(); depth + 1];
         let mut unexecuted = vec![0.0f32; depth + 1];
         let mut solved0 = false;
-        for k in (0..=depth).rev() {
+        let mut ret0 = 0.0f32;
+        // SGT-PG runs the bottom layer only (no bottom-up curriculum)
+        let lowest = if self.cfg.method.bottom_up() {
+            0
+        } else {
+            depth
+        };
+        for k in (lowest..=depth).rev() {
             let (solved, costs) = self.run_layer(k, &trees, &e0, &ctx)?;
             measured[k] = costs.costs;
             unexecuted[k] = costs.unexecuted;
-            if k == 0 {
+            if k == lowest {
                 solved0 = solved;
+                ret0 = costs.ret;
             }
+        }
+        if let Some(t) = self.teacher.as_mut() {
+            t.episode_end(&EpisodeOutcome {
+                task,
+                ret: ret0,
+                solved: solved0,
+                steps: (self.state.env_steps - steps_before) as usize,
+            });
         }
 
         // --- credit assignment (SPEC §2) ----------------------------------------
@@ -207,6 +167,22 @@ where
                 .layer_costs
                 .resize(depth + 1, (0.0, 0.0, 0));
         }
+        if lowest > 0 {
+            // SGT-PG: a coarser segment's cost is the sum of the bottom-layer
+            // segments it spans, where all of them ran
+            for k in 0..lowest {
+                let span = 1usize << (depth - k);
+                measured[k] = measured[depth]
+                    .iter()
+                    .map(|bottom| {
+                        bottom
+                            .chunks(span)
+                            .map(|c| c.iter().copied().sum::<Option<f32>>())
+                            .collect()
+                    })
+                    .collect();
+            }
+        }
         let planner = &self.planner;
         let mids = charge_midpoints(&pending, &trees, &measured, &ctx, |a, b| {
             planner.segment_cost(a, b, &ctx)
@@ -214,7 +190,7 @@ where
         // per-layer measured vs predicted cost of the whole layer path (paper
         // Fig. 5b); a segment the layer never reached counts as failed (or 0
         // when the task was solved first), so the measured cost needs no model
-        for k in 0..=depth {
+        for k in lowest..=depth {
             let (mut meas, mut pred) = (0.0f64, 0.0f64);
             for (phase, tree) in trees.iter().enumerate() {
                 for (seg, (a, b)) in tree.layer_segments(k).enumerate() {
@@ -249,7 +225,7 @@ where
         let gd = self.env.spec().goal.flat_dim();
         let mut seq = Self::layer_items(trees, k);
         let uses_eg = self.cfg.method.uses_generator();
-        let max_replans = if self.cfg.method.uses_planner() {
+        let max_replans = if self.cfg.method.uses_reach() {
             self.cfg.max_replans
         } else {
             0
@@ -271,6 +247,7 @@ where
             let mut acc: Vec<Vec<Option<f32>>> = vec![vec![None; 1 << k]; phases];
             let mut pending_eg: Option<f32> = None;
             let mut eg_return = 0.0f64;
+            let mut ret = 0.0f32;
             let mut solved = false;
             let mut failed_at = None;
             trees[0].point(0).clone_into(&mut prev);
@@ -300,6 +277,7 @@ where
                 let item = seq[idx].clone();
                 let r = self.run_subtask(&item.goal, item.target, budget, k, true);
                 layer_steps += r.steps;
+                ret += r.reward;
                 let cost = if r.reached {
                     r.steps as f32
                 } else {
@@ -380,7 +358,12 @@ where
             }
             // learn after each layer (Alg. 5 line 11)
             let updates = (layer_steps as f32 * self.cfg.updates_per_step).round() as usize;
-            let stats = self.agent.train(updates, &mut self.state.rng)?;
+            let mut stats = self.agent.train(updates, &mut self.state.rng)?;
+            if let Some(t) = self.teacher.as_mut() {
+                for (k, v) in t.train(&mut self.state.rng)?.0 {
+                    stats.set(&format!("teacher/{k}"), v);
+                }
+            }
             if !stats.0.is_empty() {
                 self.state.counters.agent_stats = stats;
             }
@@ -400,6 +383,7 @@ where
                 LayerCosts {
                     costs: acc,
                     unexecuted,
+                    ret,
                 },
             ));
         }

@@ -5,7 +5,8 @@
 
 use super::{subtask_budget, Trainer};
 use crate::{
-    ActMode, Agent, EnvGenerator, Perturbable, Planner, Restore, Split, TaskRef, TrainError,
+    ActMode, Agent, EnvGenerator, Perturbable, Planner, Restore, Split, SuiteSpec, TaskRef,
+    TrainError,
 };
 use serde::{Deserialize, Serialize};
 
@@ -33,6 +34,68 @@ pub struct EvalReport {
     pub heldout_task: SplitReport,
 }
 
+/// One test episode's outcome.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct EvalEpisode {
+    /// The task was solved within the horizon.
+    pub success: bool,
+    /// Environment return (without sub-goal rewards).
+    pub ret: f32,
+    /// The episode ended in a collision.
+    pub collided: bool,
+    /// Environment steps.
+    pub steps: usize,
+}
+
+/// The evaluation RNG of test episode `salt` of a run seeded `seed`: every
+/// method evaluates the same tasks with the same randomness, independent of
+/// the training RNG.
+pub fn eval_rng(seed: u64, salt: u64) -> crate::Rng {
+    crate::rng_from_seed(seed ^ 0xe7a1_0000 ^ salt.wrapping_mul(0x9e37_79b9_7f4a_7c15))
+}
+
+/// The test protocol's bookkeeping, shared by every method: `tasks` tasks
+/// spread evenly over each held-out split, each run by `episode` with its own
+/// RNG ([`eval_rng`]), averaged into the two Table 2 columns.
+pub fn evaluate_with(
+    suite: SuiteSpec,
+    seed: u64,
+    tasks: usize,
+    mut episode: impl FnMut(TaskRef, &mut crate::Rng) -> Result<EvalEpisode, TrainError>,
+) -> Result<EvalReport, TrainError> {
+    let mut report = EvalReport::default();
+    for split in [Split::HeldOutEnv, Split::HeldOutTask] {
+        let n = suite.len(split);
+        let m = tasks.min(n).max(1);
+        let mut r = SplitReport {
+            tasks: m,
+            ..Default::default()
+        };
+        for i in 0..m {
+            let task = suite.task(split, i * n / m);
+            let mut rng = eval_rng(seed, i as u64);
+            let e = episode(task, &mut rng)?;
+            r.success_rate += e.success as u8 as f64;
+            r.mean_return += e.ret as f64;
+            r.collision_rate += e.collided as u8 as f64;
+            r.mean_steps += e.steps as f64;
+        }
+        for v in [
+            &mut r.success_rate,
+            &mut r.mean_return,
+            &mut r.collision_rate,
+            &mut r.mean_steps,
+        ] {
+            *v /= m as f64;
+        }
+        match split {
+            Split::HeldOutEnv => report.heldout_env = r,
+            _ => report.heldout_task = r,
+        }
+    }
+    Ok(report)
+}
+
 impl<E, A, P, G> Trainer<E, A, P, G>
 where
     E: Perturbable + Restore,
@@ -44,55 +107,25 @@ where
     /// (seeded from the run seed and the task), so evaluating does not change
     /// the course of training.
     pub fn evaluate(&mut self, tasks: usize) -> Result<EvalReport, TrainError> {
-        let mut report = EvalReport::default();
-        for split in [Split::HeldOutEnv, Split::HeldOutTask] {
-            let suite = self.env.spec().suite;
-            let n = suite.len(split);
-            let m = tasks.min(n).max(1);
-            let mut r = SplitReport {
-                tasks: m,
-                ..Default::default()
-            };
-            for i in 0..m {
-                let task = suite.task(split, i * n / m);
-                let (ok, ret, collided, steps) = self.eval_task(task, i as u64)?;
-                r.success_rate += ok as u8 as f64;
-                r.mean_return += ret as f64;
-                r.collision_rate += collided as u8 as f64;
-                r.mean_steps += steps as f64;
-            }
-            for v in [
-                &mut r.success_rate,
-                &mut r.mean_return,
-                &mut r.collision_rate,
-                &mut r.mean_steps,
-            ] {
-                *v /= m as f64;
-            }
-            match split {
-                Split::HeldOutEnv => report.heldout_env = r,
-                _ => report.heldout_task = r,
-            }
-        }
-        Ok(report)
+        let suite = self.env.spec().suite;
+        let seed = self.seed;
+        evaluate_with(suite, seed, tasks, |task, rng| {
+            let train_rng = std::mem::replace(&mut self.state.rng, rng.clone());
+            let result = self.eval_task_inner(task);
+            self.state.rng = train_rng;
+            result
+        })
     }
 
-    /// One test episode: (success, return, collided, steps).
-    pub fn eval_task(
-        &mut self,
-        task: TaskRef,
-        salt: u64,
-    ) -> Result<(bool, f32, bool, usize), TrainError> {
-        let eval_rng = crate::rng_from_seed(
-            self.seed ^ 0xe7a1_0000 ^ salt.wrapping_mul(0x9e37_79b9_7f4a_7c15),
-        );
-        let train_rng = std::mem::replace(&mut self.state.rng, eval_rng);
+    /// One test episode of the test protocol on `task`, with evaluation RNG `salt`.
+    pub fn eval_task(&mut self, task: TaskRef, salt: u64) -> Result<EvalEpisode, TrainError> {
+        let train_rng = std::mem::replace(&mut self.state.rng, eval_rng(self.seed, salt));
         let result = self.eval_task_inner(task);
         self.state.rng = train_rng;
         result
     }
 
-    fn eval_task_inner(&mut self, task: TaskRef) -> Result<(bool, f32, bool, usize), TrainError> {
+    fn eval_task_inner(&mut self, task: TaskRef) -> Result<EvalEpisode, TrainError> {
         let spec = self.env.spec().clone();
         let gd = spec.goal.flat_dim();
         let mut obs = vec![0.0; spec.observation.flat_dim()];
@@ -132,12 +165,27 @@ where
             ret += r.reward;
             steps += r.steps;
             if r.solved {
-                return Ok((true, ret, false, steps));
+                return Ok(EvalEpisode {
+                    success: true,
+                    ret,
+                    collided: false,
+                    steps,
+                });
             }
             if r.env_ended {
-                return Ok((false, ret, r.collided, steps));
+                return Ok(EvalEpisode {
+                    success: false,
+                    ret,
+                    collided: r.collided,
+                    steps,
+                });
             }
         }
-        Ok((false, ret, false, steps))
+        Ok(EvalEpisode {
+            success: false,
+            ret,
+            collided: false,
+            steps,
+        })
     }
 }

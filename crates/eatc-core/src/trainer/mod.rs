@@ -20,11 +20,17 @@
 mod config;
 mod episode;
 mod eval;
+mod rollout;
+mod strategy;
+mod teacher;
 #[cfg(test)]
 mod tests;
 
 pub use config::{Method, TrainerConfig};
-pub use eval::{EvalReport, SplitReport};
+pub use eval::{eval_rng, evaluate_with, EvalEpisode, EvalReport, SplitReport};
+pub use rollout::{flat_episode, run_subtask, SubtaskResult};
+pub use strategy::{load_json, load_part, save_json, save_part, Strategy};
+pub use teacher::{EpisodeOutcome, Teacher};
 
 use crate::{
     ActMode, Agent, EnvGenerator, GoalEnv, MidpointSample, Perturbable, Planner, Restore, Rng,
@@ -146,6 +152,9 @@ pub struct Trainer<E, A, P, G> {
     pub planner: P,
     /// The environment generator π_e.
     pub generator: G,
+    /// An optional curriculum teacher (ALP-GMM, VDS): picks tasks, sets θ,
+    /// sees transitions and outcomes.
+    pub teacher: Option<Box<dyn Teacher<E>>>,
     cfg: TrainerConfig,
     state: TrainerState,
     seed: u64,
@@ -176,10 +185,22 @@ where
             agent,
             planner,
             generator,
+            teacher: None,
             cfg,
             state,
             seed,
         }
+    }
+
+    /// Attach a curriculum teacher.
+    pub fn with_teacher(mut self, teacher: Box<dyn Teacher<E>>) -> Self {
+        self.teacher = Some(teacher);
+        self
+    }
+
+    /// The run seed.
+    pub fn seed(&self) -> u64 {
+        self.seed
     }
 
     /// The configuration.
@@ -216,9 +237,24 @@ where
     /// top-down planning and bottom-up traversal on it.
     pub fn train_task(&mut self) -> Result<TaskReport, TrainError> {
         let suite = self.env.spec().suite;
-        let n = suite.len(Split::Train);
-        let i = self.state.rng.random_range(0..n);
-        let task = suite.task(Split::Train, i);
+        let chosen = match self.teacher.as_mut() {
+            Some(t) => t.choose_task(&mut self.env, &mut self.agent, &mut self.state.rng)?,
+            None => None,
+        };
+        let task = match chosen {
+            Some(t) if suite.contains(t) => t,
+            Some(t) => {
+                return Err(TrainError {
+                    component: "teacher".into(),
+                    message: format!("chose task {t:?}, which is not in the suite"),
+                })
+            }
+            None => {
+                let n = suite.len(Split::Train);
+                let i = self.state.rng.random_range(0..n);
+                suite.task(Split::Train, i)
+            }
+        };
         let before = self.state.env_steps;
         let mut solved = false;
         for _ in 0..self.cfg.episodes_per_task {

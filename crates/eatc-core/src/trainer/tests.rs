@@ -221,10 +221,10 @@ fn ablation_switches_remove_the_components() {
         );
         let layers: std::collections::BTreeSet<_> =
             tr.state().segments.iter().map(|s| s.layer).collect();
-        let want: Vec<usize> = if method.uses_planner() {
-            vec![0, 1, 2]
-        } else {
-            vec![0]
+        let want: Vec<usize> = match (method.uses_planner(), method.bottom_up()) {
+            (true, true) => vec![0, 1, 2],
+            (true, false) => vec![2], // SGT-PG: the bottom layer only
+            (false, _) => vec![0],
         };
         assert_eq!(
             layers.into_iter().collect::<Vec<_>>(),
@@ -248,4 +248,37 @@ fn greedy_agent_solves_evaluation_and_evaluation_leaves_training_unchanged() {
     }
     assert_eq!(a.env_steps(), b.env_steps());
     assert_eq!(a.state().segments, b.state().segments);
+}
+
+#[test]
+fn sgt_pg_charges_coarse_midpoints_with_the_bottom_layer_they_span() {
+    let mut tr = trainer(Method::SgtPg, 2);
+    tr.train_task().unwrap();
+    assert_eq!(tr.generator.proposals, 0, "no generator");
+    assert_eq!(tr.take_counters().replans, 0, "no REACH");
+    // the layer-1 midpoint's two child segments each span two bottom segments
+    let bottom: Vec<f32> = tr.state().segments.iter().map(|s| s.cost).collect();
+    assert!(bottom.len() >= 3, "{bottom:?}");
+    assert!(tr.state().segments.iter().all(|s| s.layer == 2));
+    let m1 = tr
+        .state()
+        .midpoints
+        .iter()
+        .find(|m| m.layer == 1)
+        .expect("a layer-1 midpoint");
+    // left child = bottom segments 0 and 1 (both ran); right child = 2 and 3
+    // where both ran, else the cost model (the task was solved first)
+    let mid = tr.state().last_tree[1][1].clone();
+    let right = if bottom.len() == 4 {
+        bottom[2] + bottom[3]
+    } else {
+        tr.planner.segment_cost(&mid, &m1.b, &m1.ctx)
+    };
+    let want = bottom[0] + bottom[1] + right;
+    assert!(
+        (m1.cost - want).abs() < 1e-4,
+        "{} vs {want}: {bottom:?} {:?} {m1:?}",
+        m1.cost,
+        tr.state().last_tree
+    );
 }
