@@ -802,9 +802,20 @@ impl GoalEnv for ArmEnv {
         }
         self.spec.goal.clip(g);
     }
+
+    /// Restarts the horizon's step count (Ecological RL).
+    fn extend_horizon(&mut self) -> bool {
+        self.state.steps = 0;
+        true
+    }
 }
 
 impl Perturbable for ArmEnv {
+    fn params_snapshot(&self) -> Option<Vec<f32>> {
+        let mut theta = vec![0.0; self.param_space().flat_dim()];
+        self.params(&mut theta);
+        Some(theta)
+    }
     fn perturbation_space(&self) -> &Space {
         &self.perturbation_space
     }

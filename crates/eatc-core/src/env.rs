@@ -217,6 +217,12 @@ pub trait Perturbable: GoalEnv {
     /// Clip `b` per Eq. 5, apply it, check feasibility; revert and report if
     /// infeasible. Never leaves an infeasible environment in place.
     fn perturb(&mut self, b: &[f32]) -> Perturbation;
+    /// The current environment parameters θ (flat, as [`EnvParams::params`]
+    /// writes them), so the trainer can record what the generator changed for
+    /// `eatc render` (paper Fig. 5/9); `None` when not exposed. Default: `None`.
+    fn params_snapshot(&self) -> Option<Vec<f32>> {
+        None
+    }
 }
 
 /// The environment parameters θ as a whole (for generators that sample whole

@@ -176,9 +176,18 @@ impl GoalEnv for PointEnv {
     fn context(&self, out: &mut [f32]) {
         out.copy_from_slice(&self.s.obstacle);
     }
+    fn extend_horizon(&mut self) -> bool {
+        self.s.t = 0;
+        true
+    }
 }
 
 impl Perturbable for PointEnv {
+    fn params_snapshot(&self) -> Option<Vec<f32>> {
+        let mut theta = vec![0.0; self.param_space().flat_dim()];
+        self.params(&mut theta);
+        Some(theta)
+    }
     fn perturbation_space(&self) -> &Space {
         &self.pspace
     }
@@ -302,6 +311,22 @@ impl Agent for GreedyAgent {
     fn train(&mut self, steps: usize, _rng: &mut Rng) -> Result<Stats, TrainError> {
         self.updates += steps;
         Ok(Stats(vec![("losses/critic".into(), 0.0)]))
+    }
+}
+
+/// Its counters, as `greedy.json`.
+impl crate::Persist for GreedyAgent {
+    fn save(&self, dir: &std::path::Path) -> Result<(), crate::PersistError> {
+        crate::trainer::save_json(
+            dir,
+            "greedy.json",
+            &(self.observed, self.updates, self.terminals),
+        )
+    }
+    fn load(&mut self, dir: &std::path::Path) -> Result<(), crate::PersistError> {
+        let (o, u, t) = crate::trainer::load_json(dir, "greedy.json")?;
+        (self.observed, self.updates, self.terminals) = (o, u, t);
+        Ok(())
     }
 }
 

@@ -251,6 +251,16 @@ impl GoalEnv for GridEnv {
         g[0] = best.1.x as f32;
         g[1] = best.1.y as f32;
     }
+
+    /// Restarts the horizon's step count (Ecological RL): a truncated
+    /// episode runs on from where it stopped.
+    fn extend_horizon(&mut self) -> bool {
+        if self.state.status == Status::Truncated {
+            self.state.status = Status::Running;
+        }
+        self.state.steps = 0;
+        true
+    }
 }
 
 impl Restore for GridEnv {

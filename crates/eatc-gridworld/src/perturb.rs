@@ -67,6 +67,11 @@ impl GridEnv {
 }
 
 impl Perturbable for GridEnv {
+    fn params_snapshot(&self) -> Option<Vec<f32>> {
+        let mut theta = vec![0.0; self.param_space().flat_dim()];
+        self.params(&mut theta);
+        Some(theta)
+    }
     fn perturbation_space(&self) -> &Space {
         &self.perturbation_space
     }

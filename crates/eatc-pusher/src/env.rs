@@ -494,4 +494,10 @@ impl GoalEnv for PusherEnv {
             }
         }
     }
+
+    /// Restarts the horizon's step count (Ecological RL).
+    fn extend_horizon(&mut self) -> bool {
+        self.ep.steps = 0;
+        true
+    }
 }

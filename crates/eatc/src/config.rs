@@ -4,6 +4,7 @@
 
 use anyhow::{bail, Result};
 use eatc_arm::ArmConfig;
+use eatc_baselines::ecological::EcologicalConfig;
 use eatc_core::trainer::TrainerConfig;
 use eatc_envgen::EnvGenConfig;
 use eatc_gridworld::GridConfig;
@@ -58,6 +59,8 @@ pub struct RunConfig {
     pub pusher: PusherConfig,
     /// 7-DoF arm.
     pub arm: ArmConfig,
+    /// Ecological RL (`--method ecological`).
+    pub ecological: EcologicalConfig,
 }
 
 /// Identity of the run.
@@ -101,6 +104,7 @@ impl Default for RunConfig {
             gridworld: GridConfig::default(),
             pusher: PusherConfig::default(),
             arm: ArmConfig::default(),
+            ecological: EcologicalConfig::default(),
         }
     }
 }
@@ -174,6 +178,9 @@ impl RunConfig {
     /// themselves when their component is built.
     pub fn validate(&self) -> Result<()> {
         if let Err(e) = self.trainer.validate() {
+            bail!("{e}");
+        }
+        if let Err(e) = self.ecological.validate() {
             bail!("{e}");
         }
         if self.run.threads == 0 {

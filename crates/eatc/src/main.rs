@@ -271,17 +271,58 @@ fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
         ),
         None => (0..state.last_tree.len()).collect(),
     };
+    // the generator's changes: draw the layout as the last drawn layer left
+    // it, with E_0's obstacles outlined (paper Fig. 5/9)
+    let after = layers
+        .last()
+        .and_then(|k| state.last_theta.get(*k).cloned().flatten());
+    let previous_params = match (&after, &state.last_theta0) {
+        (Some(theta), Some(theta0)) if theta != theta0 => {
+            if env.set_params(theta) == eatc_core::Perturbation::RevertedInfeasible {
+                bail!(
+                    "{}: the recorded environment parameters do not fit task {task:?}",
+                    path.display()
+                );
+            }
+            Some(theta0.clone())
+        }
+        _ => None,
+    };
+    let changed = previous_params.is_some();
+    let moved = match (&after, &previous_params) {
+        (Some(a), Some(b)) => a.iter().zip(b).filter(|(x, y)| x != y).count(),
+        _ => 0,
+    };
     let overlay = Overlay {
         paths: layers.iter().map(|k| state.last_tree[*k].clone()).collect(),
-        previous_params: None,
+        previous_params,
     };
     let mut scene = env.render(&overlay);
     scene.caption = format!(
-        "{} | episode {} | {:?} | layers {:?}",
-        scene.caption, state.episodes, task, layers
+        "{} | episode {} | {:?} | layers {:?}{}",
+        scene.caption,
+        state.episodes,
+        task,
+        layers,
+        if changed {
+            " | generator changes (E_0 outlined)"
+        } else {
+            ""
+        }
     );
     draw::save(&scene, &args.out, args.width)?;
-    println!("wrote {}", args.out.display());
+    if changed {
+        println!(
+            "wrote {} (the generator changed {moved} environment parameters in layer {}; E_0 outlined)",
+            args.out.display(),
+            layers.last().copied().unwrap_or(0)
+        );
+    } else {
+        println!(
+            "wrote {} (no generator changes recorded)",
+            args.out.display()
+        );
+    }
     Ok(())
 }
 

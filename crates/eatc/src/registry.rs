@@ -5,7 +5,7 @@
 //! a variant to [`LoadedEnv`], and a match arm in [`EnvName::build`].
 
 use anyhow::{bail, Result};
-use eatc_core::{Env, Render, Split, TaskRef};
+use eatc_core::{Env, EnvParams, Render, Split, TaskRef};
 use eatc_gridworld::{GridConfig, GridEnv, TaskKind};
 use std::fmt;
 use std::str::FromStr;
@@ -133,8 +133,8 @@ impl FromStr for EnvName {
 }
 
 /// An environment that can be stepped and drawn, whatever its simulator.
-pub trait RenderEnv: Env + Render {}
-impl<T: Env + Render> RenderEnv for T {}
+pub trait RenderEnv: Env + Render + EnvParams {}
+impl<T: Env + Render + EnvParams> RenderEnv for T {}
 
 /// A constructed environment of any registered kind.
 pub enum LoadedEnv {

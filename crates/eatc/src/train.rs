@@ -3,8 +3,7 @@
 
 use crate::run_dir::RunDir;
 use anyhow::{anyhow, Context, Result};
-use eatc_core::trainer::{Counters, EvalReport, Trainer, TrainerState};
-use eatc_core::{Agent, EnvGenerator, Persist, Perturbable, Planner, Restore};
+use eatc_core::trainer::{Counters, EvalReport, Strategy};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
@@ -139,91 +138,39 @@ pub fn metrics_row(
     row
 }
 
-/// Write a checkpoint of everything needed to continue exactly.
-pub fn save_checkpoint<E, A, P, G>(
-    dir: &RunDir,
-    tr: &Trainer<E, A, P, G>,
-    ls: &LoopState,
-) -> Result<()>
-where
-    E: Perturbable + Restore,
-    A: Agent + Persist,
-    P: Planner + Persist,
-    G: EnvGenerator + Persist,
-{
+/// Write a checkpoint of everything needed to continue exactly: the loop's
+/// bookkeeping (`loop.json`) and the strategy's whole state.
+pub fn save_checkpoint<S: Strategy + ?Sized>(dir: &RunDir, tr: &S, ls: &LoopState) -> Result<()> {
     dir.save_checkpoint(|ck| {
-        let state = serde_json::to_string(tr.state()).context("serialising the trainer state")?;
-        std::fs::write(ck.join("trainer.json"), state)?;
         std::fs::write(ck.join("loop.json"), serde_json::to_string(ls)?)?;
-        let parts: [(&str, &dyn Persist); 3] = [
-            ("agent", &tr.agent),
-            ("planner", &tr.planner),
-            ("envgen", &tr.generator),
-        ];
-        for (name, part) in parts {
-            let sub = ck.join(name);
-            std::fs::create_dir_all(&sub)?;
-            part.save(&sub)
-                .map_err(|e| anyhow!("saving the {name}: {e}"))?;
-        }
+        tr.save(ck)
+            .map_err(|e| anyhow!("saving the checkpoint: {e}"))?;
         Ok(())
     })?;
     Ok(())
 }
 
-/// Load the checkpoint at `ck` into the trainer; a corrupt or truncated file is
-/// an error naming it (the run folder is left as it is).
-pub fn load_checkpoint<E, A, P, G>(ck: &Path, tr: &mut Trainer<E, A, P, G>) -> Result<LoopState>
-where
-    E: Perturbable + Restore,
-    A: Agent + Persist,
-    P: Planner + Persist,
-    G: EnvGenerator + Persist,
-{
-    let read = |name: &str| -> Result<String> {
-        let p = ck.join(name);
-        std::fs::read_to_string(&p)
-            .with_context(|| format!("reading checkpoint file {}", p.display()))
-    };
-    let state: TrainerState = serde_json::from_str(&read("trainer.json")?).map_err(|e| {
-        anyhow!(
-            "checkpoint file {} is corrupt: {e}",
-            ck.join("trainer.json").display()
-        )
-    })?;
-    let ls: LoopState = serde_json::from_str(&read("loop.json")?).map_err(|e| {
-        anyhow!(
-            "checkpoint file {} is corrupt: {e}",
-            ck.join("loop.json").display()
-        )
-    })?;
-    let parts: [(&str, &str, &mut dyn Persist); 3] = [
-        ("agent", "agent", &mut tr.agent),
-        ("planner", "planner", &mut tr.planner),
-        ("envgen", "generator", &mut tr.generator),
-    ];
-    for (dir, label, part) in parts {
-        part.load(&ck.join(dir))
-            .map_err(|e| anyhow!("loading the {label} checkpoint: {e}"))?;
-    }
-    tr.set_state(state);
+/// Load the checkpoint at `ck` into the strategy; a corrupt or truncated file
+/// is an error naming it (the run folder is left as it is).
+pub fn load_checkpoint<S: Strategy + ?Sized>(ck: &Path, tr: &mut S) -> Result<LoopState> {
+    let p = ck.join("loop.json");
+    let text = std::fs::read_to_string(&p)
+        .with_context(|| format!("reading checkpoint file {}", p.display()))?;
+    let ls: LoopState = serde_json::from_str(&text)
+        .map_err(|e| anyhow!("checkpoint file {} is corrupt: {e}", p.display()))?;
+    tr.load(ck)
+        .map_err(|e| anyhow!("loading the checkpoint: {e}"))?;
     Ok(ls)
 }
 
 /// Train until the step budget is spent, evaluating, logging and
 /// checkpointing on the way.
-pub fn run<E, A, P, G>(
+pub fn run<S: Strategy + ?Sized>(
     dir: &RunDir,
-    tr: &mut Trainer<E, A, P, G>,
+    tr: &mut S,
     mut ls: LoopState,
     quiet: bool,
-) -> Result<Summary>
-where
-    E: Perturbable + Restore,
-    A: Agent + Persist,
-    P: Planner + Persist,
-    G: EnvGenerator + Persist,
-{
+) -> Result<Summary> {
     let cfg = tr.config().clone();
     let t0 = Instant::now();
     let pb = if quiet {
@@ -253,14 +200,7 @@ where
             let counters = tr.take_counters();
             let sps = (tr.env_steps() - last.0) as f64 / (wall - last.1).max(1e-9);
             last = (tr.env_steps(), wall);
-            let row = metrics_row(
-                tr.env_steps(),
-                tr.state().episodes,
-                wall,
-                sps,
-                &eval,
-                &counters,
-            );
+            let row = metrics_row(tr.env_steps(), tr.episodes(), wall, sps, &eval, &counters);
             dir.append_metrics(&row)?;
             ls.rows += 1;
             ls.next_eval = (tr.env_steps() / cfg.eval_every + 1) * cfg.eval_every;

@@ -6,9 +6,12 @@ use crate::config::RunConfig;
 use crate::registry::EnvName;
 use crate::run_dir::RunDir;
 use crate::train::{self, LoopState, Summary};
-use anyhow::{anyhow, Context, Result};
-use eatc_core::trainer::{agent_input_dim, generator_state_dim, EvalReport, Trainer};
-use eatc_core::{Agent, Env, Persist, Perturbable, Restore};
+use anyhow::{anyhow, bail, Result};
+use eatc_baselines::ecological::Ecological;
+use eatc_core::trainer::{
+    agent_input_dim, generator_state_dim, EvalReport, Method, Strategy, Trainer,
+};
+use eatc_core::{Agent, Env, EnvParams, Persist, Perturbable, Restore};
 use eatc_envgen::AdversarialGenerator;
 use eatc_planner::PathPlanner;
 use eatc_rl::{DiscreteSac, Sac};
@@ -61,9 +64,12 @@ pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
                 .action
                 .discrete_n()
                 .expect("discrete gridworld actions");
-            let agent = DiscreteSac::new(sac_cfg, agent_input_dim(&env), n, 0, &mut rng)
-                .context("building the discrete SAC agent")?;
-            go(env, agent, cfg, &mut rng, job)
+            let input = agent_input_dim(&env);
+            let make = move |rng: &mut eatc_core::Rng| {
+                DiscreteSac::new(sac_cfg.clone(), input, n, 0, rng)
+                    .map_err(|e| format!("building the discrete SAC agent: {e}"))
+            };
+            go(env, make, cfg, &mut rng, job)
         }
         EnvName::Pusher => continuous(
             eatc_pusher::PusherEnv::new(cfg.pusher.clone())?,
@@ -76,51 +82,66 @@ pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
 }
 
 /// A continuous-action environment: SAC agent.
-fn continuous<E: Perturbable + Restore>(
+fn continuous<E: Perturbable + Restore + EnvParams + 'static>(
     env: E,
     cfg: &RunConfig,
     rng: &mut eatc_core::Rng,
     job: Job<'_>,
 ) -> Result<Outcome> {
     let action = env.spec().action.clone();
-    let agent = Sac::new(cfg.sac.clone(), agent_input_dim(&env), &action, 0, rng)
-        .context("building the SAC agent")?;
-    go(env, agent, cfg, rng, job)
+    let input = agent_input_dim(&env);
+    let sac = cfg.sac.clone();
+    let make = move |rng: &mut eatc_core::Rng| {
+        Sac::new(sac.clone(), input, &action, 0, rng)
+            .map_err(|e| format!("building the SAC agent: {e}"))
+    };
+    go(env, make, cfg, rng, job)
 }
 
+/// Build the method's strategy around `env` and agents from `make_agent`, then run `job`.
 fn go<E, A>(
     env: E,
-    agent: A,
+    mut make_agent: impl FnMut(&mut eatc_core::Rng) -> std::result::Result<A, String> + 'static,
     cfg: &RunConfig,
     rng: &mut eatc_core::Rng,
     job: Job<'_>,
 ) -> Result<Outcome>
 where
-    E: Perturbable + Restore,
-    A: Agent + Persist,
+    E: Perturbable + Restore + EnvParams + 'static,
+    A: Agent + Persist + 'static,
 {
     let spec = env.spec().clone();
-    let planner = PathPlanner::new(
-        cfg.planner.clone(),
-        &spec.goal,
-        spec.context_dim,
-        spec.goal_tolerance,
-        rng,
-    )?;
-    let generator = AdversarialGenerator::new(
-        cfg.envgen.clone(),
-        generator_state_dim(&env),
-        env.perturbation_space(),
-        rng,
-    )?;
-    let mut tr = Trainer::new(
-        env,
-        agent,
-        planner,
-        generator,
-        cfg.trainer.clone(),
-        cfg.run.seed,
-    );
+    let method = cfg.trainer.method;
+    let seed = cfg.run.seed;
+    let tcfg = cfg.trainer.clone();
+    let agent = make_agent(rng).map_err(|e| anyhow!(e))?;
+    let planner = |rng: &mut eatc_core::Rng| {
+        PathPlanner::new(
+            cfg.planner.clone(),
+            &spec.goal,
+            spec.context_dim,
+            spec.goal_tolerance,
+            rng,
+        )
+    };
+    let mut strategy: Box<dyn Strategy> = match method {
+        Method::Eatc | Method::NoEg | Method::NoPlanner | Method::Sac | Method::SgtPg => {
+            let planner = planner(rng)?;
+            let generator = AdversarialGenerator::new(
+                cfg.envgen.clone(),
+                generator_state_dim(&env),
+                env.perturbation_space(),
+                rng,
+            )?;
+            Box::new(Trainer::new(env, agent, planner, generator, tcfg, seed))
+        }
+        Method::Ecological => Box::new(
+            Ecological::new(env, agent, cfg.ecological.clone(), tcfg, seed)
+                .map_err(|e| anyhow!(e))?,
+        ),
+        other => bail!("method `{other}` is not implemented by this eatc build"),
+    };
+    let tr = &mut *strategy;
     match job {
         Job::Train { dir, resume, quiet } => {
             let ls = if resume {
@@ -130,13 +151,13 @@ where
                         dir.path().display()
                     )
                 })?;
-                let ls = train::load_checkpoint(&ck, &mut tr)?;
+                let ls = train::load_checkpoint(&ck, tr)?;
                 dir.truncate_metrics(tr.env_steps())?;
                 ls
             } else {
                 LoopState::default()
             };
-            Ok(Outcome::Trained(train::run(dir, &mut tr, ls, quiet)?))
+            Ok(Outcome::Trained(train::run(dir, tr, ls, quiet)?))
         }
         Job::Eval { dir, tasks } => {
             let ck = dir.checkpoint().ok_or_else(|| {
@@ -145,7 +166,7 @@ where
                     dir.path().display()
                 )
             })?;
-            train::load_checkpoint(&ck, &mut tr)?;
+            train::load_checkpoint(&ck, tr)?;
             Ok(Outcome::Evaluated(
                 tr.evaluate(tasks)
                     .map_err(|e| anyhow!("evaluation failed: {e}"))?,

@@ -41,7 +41,13 @@ fn workspace_deps() -> BTreeMap<String, BTreeSet<String>> {
 }
 
 const SIMULATORS: [&str; 3] = ["eatc-gridworld", "eatc-pusher", "eatc-arm"];
-const LEARNERS: [&str; 4] = ["eatc-tensor", "eatc-rl", "eatc-planner", "eatc-envgen"];
+const LEARNERS: [&str; 5] = [
+    "eatc-tensor",
+    "eatc-rl",
+    "eatc-planner",
+    "eatc-envgen",
+    "eatc-baselines",
+];
 
 #[test]
 fn core_depends_on_no_workspace_crate_and_no_numerics() {

@@ -111,7 +111,7 @@ fn smoke_run_writes_a_complete_run_folder() {
     assert_eq!(report["heldout_env"]["tasks"], 2);
     // the last episode's sub-goal tree drawn over its environment
     let png = dir.with_extension("png");
-    run(eatc().args([
+    let drawn = run(eatc().args([
         "render",
         &dir.display().to_string(),
         "--layer",
@@ -120,6 +120,9 @@ fn smoke_run_writes_a_complete_run_folder() {
         &png.display().to_string(),
     ]));
     assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    // with the generator's obstacle changes of that layer over E_0's layout
+    let said = String::from_utf8_lossy(&drawn.stdout);
+    assert!(said.contains("the generator changed"), "{said}");
     // a run folder is never overwritten without --force
     let again = eatc()
         .args(train_args("gridworld-hunting", &dir))
@@ -188,6 +191,90 @@ fn every_benchmark_trains_at_the_smoke_preset_with_every_method() {
             );
         }
     }
+}
+
+/// The baselines of paper §5 (issue 8) run through the same `eatc train` on
+/// every benchmark and log the same metrics; the ones that change
+/// environments count their proposals (paper Table 9).
+#[test]
+fn every_baseline_trains_on_every_benchmark_at_the_smoke_preset() {
+    let methods = [
+        ("sgt-pg", false),
+        ("alp-gmm", true),
+        ("poet", true),
+        ("eatc-eg-poet", true),
+        ("ecological", true),
+        ("hrl", false),
+        ("vds", false),
+    ];
+    let mut jobs = Vec::new();
+    for env in ["gridworld-hunting", "pusher", "arm"] {
+        for (method, changes_envs) in methods {
+            jobs.push((env, method, changes_envs));
+        }
+    }
+    jobs.push(("pusher", "alp-gmm-all", true));
+    // two runs at a time (the CI machine has two cores)
+    for pair in jobs.chunks(2) {
+        let running: Vec<_> = pair
+            .iter()
+            .map(|(env, method, _)| {
+                let dir = tmp(&format!("baseline-{env}-{method}"));
+                let child = eatc()
+                    .args(train_args(env, &dir))
+                    .args(["--method", method, "--set", "trainer.total_env_steps=400"])
+                    .stdout(std::process::Stdio::piped())
+                    .stderr(std::process::Stdio::piped())
+                    .spawn()
+                    .unwrap();
+                (dir, child)
+            })
+            .collect();
+        for ((env, method, changes_envs), (dir, child)) in pair.iter().zip(running) {
+            let out = child.wait_with_output().unwrap();
+            assert!(
+                out.status.success(),
+                "{env} {method}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let rows = metrics(&dir);
+            assert!(
+                rows.len() >= 2,
+                "{env} {method}: evaluations at 0 and the end"
+            );
+            let last = rows.last().unwrap();
+            assert!(last["env_steps"].as_u64().unwrap() >= 400, "{env} {method}");
+            for key in ["charts/success_heldout_env", "charts/success_heldout_task"] {
+                assert!(last[key].is_number(), "{env} {method}: {key} in {last:?}");
+            }
+            let proposals: f64 = rows
+                .iter()
+                .map(|r| r["eg/proposals"].as_f64().unwrap_or(0.0))
+                .sum();
+            assert_eq!(
+                proposals > 0.0,
+                *changes_envs,
+                "{env} {method}: environment changes proposed {proposals}"
+            );
+            assert!(dir.join("checkpoint/COMPLETE").exists(), "{env} {method}");
+        }
+    }
+}
+
+#[test]
+fn alp_gmm_all_names_the_environments_that_expose_task_parameters() {
+    let dir = tmp("alp-all-grid");
+    let out = eatc()
+        .args(train_args("gridworld-hunting", &dir))
+        .args(["--method", "alp-gmm-all"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("gridworld-hunting") && err.contains("task"),
+        "{err}"
+    );
 }
 
 #[test]

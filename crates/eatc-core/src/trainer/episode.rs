@@ -105,6 +105,8 @@ where
         }
         let e0 = self.env.save_state();
         let steps_before = self.state.env_steps;
+        self.state.last_theta0 = self.env.params_snapshot();
+        self.state.last_theta = vec![None; self.cfg.effective_depth() + 1];
         let mut ctx = vec![0.0; spec.context_dim];
         self.env.context(&mut ctx);
         let depth = self.cfg.effective_depth();
@@ -373,6 +375,7 @@ where
                     self.state.counters.eg_stats = stats;
                 }
             }
+            self.state.last_theta[k] = self.env.params_snapshot();
             let unexecuted = if solved {
                 0.0
             } else {

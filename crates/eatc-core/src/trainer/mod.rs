@@ -128,6 +128,14 @@ pub struct TrainerState {
     /// The task of the last episode.
     #[serde(default)]
     pub last_task: Option<crate::TaskRef>,
+    /// θ of the last episode's E_0 (before any generator change), where the
+    /// environment exposes it ([`Perturbable::params_snapshot`]).
+    #[serde(default)]
+    pub last_theta0: Option<Vec<f32>>,
+    /// θ at the end of each layer's pass of the last episode (after the
+    /// generator's changes), per layer — for `eatc render RUN_DIR`.
+    #[serde(default)]
+    pub last_theta: Vec<Option<Vec<f32>>>,
 }
 
 /// What one [`Trainer::train_task`] call did.
@@ -179,6 +187,8 @@ where
             counters: Counters::default(),
             last_tree: Vec::new(),
             last_task: None,
+            last_theta0: None,
+            last_theta: Vec::new(),
         };
         Trainer {
             env,

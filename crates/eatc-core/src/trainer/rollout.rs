@@ -14,6 +14,9 @@ pub struct SubtaskResult {
     pub reached: bool,
     /// The environment ended the episode (terminal or horizon).
     pub env_ended: bool,
+    /// The environment ended it with a true terminal (solved, caught,
+    /// collision), not at the horizon.
+    pub terminated: bool,
     /// The whole task was solved.
     pub solved: bool,
     /// Sum of the environment's rewards (sub-goal rewards not included).
@@ -104,6 +107,7 @@ pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 steps: step,
                 reached: reached_goal || advanced,
                 env_ended: out.terminated || out.truncated,
+                terminated: out.terminated,
                 solved: out.success,
                 reward: reward_sum,
                 collided: env.collided(),
@@ -114,6 +118,7 @@ pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
         steps: budget,
         reached: false,
         env_ended: false,
+        terminated: false,
         solved: false,
         reward: reward_sum,
         collided: false,
