@@ -32,7 +32,7 @@
 //! }
 //! assert!(eco.env_steps() >= 500);
 //! let report = eco.evaluate(5).unwrap();
-//! assert!(report.heldout_env.success_rate > 0.5); // the greedy agent walks to the goal
+//! assert!(report.heldout_task.success_rate > 0.5); // the greedy agent walks to the goal
 //! ```
 
 use eatc_core::trainer::{

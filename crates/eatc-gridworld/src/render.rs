@@ -266,6 +266,21 @@ impl Render for GridEnv {
             color: BLACK,
             size: 0.45,
         });
+        if overlay.previous_params.is_some() {
+            y -= 0.7;
+            shapes.push(Shape::Rect {
+                min: [lx + 0.05, y - 0.55],
+                max: [lx + 0.55, y - 0.05],
+                fill: None,
+                stroke: Some(PREVIOUS),
+            });
+            shapes.push(Shape::Text {
+                pos: [lx + 0.8, y - 0.05],
+                text: "moved by EG".into(),
+                color: BLACK,
+                size: 0.45,
+            });
+        }
         Scene {
             bounds: [0.0, 0.0, n + 4.0, n],
             shapes,

@@ -36,7 +36,8 @@
 //! Modules: `config` ([`PusherConfig`]), `env` (reset, step, phases, rewards),
 //! `world` (the rapier scene), [`suite`] (seeded layouts and tasks),
 //! [`feasibility`] (occupancy grid + BFS), [`observation`], `perturb`
-//! (environment generator and θ access), `state` (save/restore), `render`,
+//! (environment generator and θ access), `task_params` (start, object and
+//! goal as parameters for ALP-GMM "control all"), `state` (save/restore), `render`,
 //! [`scripted`] (the scripted controller of the solvability test).
 
 mod config;
@@ -50,6 +51,7 @@ mod render;
 pub mod scripted;
 mod state;
 pub mod suite;
+mod task_params;
 mod world;
 
 pub use config::PusherConfig;

@@ -11,6 +11,9 @@
 //! reverted when a moved obstacle would overlap the robot (base or arm), the
 //! object or the goal disc, or when the feasibility check fails; rejections are
 //! counted in [`PusherEnv::perturbation_stats`].
+//!
+//! [`EnvParams`] also exposes the task (start, object, goal) as parameters for
+//! ALP-GMM "control all" (paper Table 11); the rules are in `task_params.rs`.
 
 use crate::geometry::{point_box_distance, table3, Theta};
 use crate::observation::{
@@ -67,6 +70,11 @@ fn eq5_bound(beta: f32, k: usize) -> f32 {
 }
 
 impl Perturbable for PusherEnv {
+    fn params_snapshot(&self) -> Option<Vec<f32>> {
+        let mut theta = vec![0.0; self.param_space().flat_dim()];
+        self.params(&mut theta);
+        Some(theta)
+    }
     fn perturbation_space(&self) -> &Space {
         &self.perturbation_space
     }
@@ -146,5 +154,23 @@ impl EnvParams for PusherEnv {
             .map(|(a, b)| a != b)
             .collect();
         self.try_apply(&candidate, &changed)
+    }
+
+    /// `[base x, base y, object x, object y, goal x, goal y]` within the
+    /// arena (see `task_params.rs`).
+    fn task_param_space(&self) -> Option<&Space> {
+        Some(crate::task_params::task_param_space())
+    }
+
+    fn task_params(&self, out: &mut [f32]) {
+        crate::task_params::write_task(&self.ep.task, out);
+    }
+
+    /// Rejected (task unchanged, counted in
+    /// [`PusherEnv::perturbation_stats`]) when the placement breaks the
+    /// suite's rules on the current θ; otherwise the episode is rebuilt with
+    /// the new start, object and goal.
+    fn set_task_params(&mut self, p: &[f32]) -> Perturbation {
+        self.apply_task_params(p)
     }
 }

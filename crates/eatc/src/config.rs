@@ -4,7 +4,11 @@
 
 use anyhow::{bail, Result};
 use eatc_arm::ArmConfig;
+use eatc_baselines::alp_gmm::AlpGmmConfig;
 use eatc_baselines::ecological::EcologicalConfig;
+use eatc_baselines::hrl::HrlConfig;
+use eatc_baselines::poet::PoetConfig;
+use eatc_baselines::vds::VdsConfig;
 use eatc_core::trainer::TrainerConfig;
 use eatc_envgen::EnvGenConfig;
 use eatc_gridworld::GridConfig;
@@ -59,8 +63,16 @@ pub struct RunConfig {
     pub pusher: PusherConfig,
     /// 7-DoF arm.
     pub arm: ArmConfig,
+    /// ALP-GMM (`--method alp-gmm`, `alp-gmm-all`).
+    pub alp_gmm: AlpGmmConfig,
     /// Ecological RL (`--method ecological`).
     pub ecological: EcologicalConfig,
+    /// POET (`--method poet`) and its mutation (`--method eatc-eg-poet`).
+    pub poet: PoetConfig,
+    /// Hierarchical RL (`--method hrl`; the high level uses `[sac]`).
+    pub hrl: HrlConfig,
+    /// Value-disagreement curriculum (`--method vds`).
+    pub vds: VdsConfig,
 }
 
 /// Identity of the run.
@@ -104,7 +116,11 @@ impl Default for RunConfig {
             gridworld: GridConfig::default(),
             pusher: PusherConfig::default(),
             arm: ArmConfig::default(),
+            alp_gmm: AlpGmmConfig::default(),
             ecological: EcologicalConfig::default(),
+            poet: PoetConfig::default(),
+            hrl: HrlConfig::default(),
+            vds: VdsConfig::default(),
         }
     }
 }
@@ -180,8 +196,16 @@ impl RunConfig {
         if let Err(e) = self.trainer.validate() {
             bail!("{e}");
         }
-        if let Err(e) = self.ecological.validate() {
-            bail!("{e}");
+        for check in [
+            self.alp_gmm.validate(),
+            self.ecological.validate(),
+            self.poet.validate(),
+            self.hrl.validate(),
+            self.vds.validate(),
+        ] {
+            if let Err(e) = check {
+                bail!("{e}");
+            }
         }
         if self.run.threads == 0 {
             bail!("run.threads = 0 (at least 1)");

@@ -299,13 +299,12 @@ fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
     };
     let mut scene = env.render(&overlay);
     scene.caption = format!(
-        "{} | episode {} | {:?} | layers {:?}{}",
+        "{}\nlast training episode {} | layers {:?}{}",
         scene.caption,
         state.episodes,
-        task,
         layers,
         if changed {
-            " | generator changes (E_0 outlined)"
+            " | outlined: E_0 obstacles the generator moved"
         } else {
             ""
         }

@@ -73,6 +73,11 @@ pub fn metrics_row(
             &format!("charts/episode_length_{name}"),
             r.mean_steps,
         );
+        put(
+            &mut row,
+            &format!("charts/progress_{name}"),
+            r.mean_progress,
+        );
     }
     let ratio = |a: u64, b: u64| {
         if b == 0 {

@@ -6,8 +6,12 @@ use crate::config::RunConfig;
 use crate::registry::EnvName;
 use crate::run_dir::RunDir;
 use crate::train::{self, LoopState, Summary};
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, Context, Result};
+use eatc_baselines::alp_gmm::AlpGmm;
 use eatc_baselines::ecological::Ecological;
+use eatc_baselines::hrl::Hrl;
+use eatc_baselines::poet::{Poet, PoetMutation};
+use eatc_baselines::vds::Vds;
 use eatc_core::trainer::{
     agent_input_dim, generator_state_dim, EvalReport, Method, Strategy, Trainer,
 };
@@ -46,6 +50,7 @@ pub enum Outcome {
 
 /// Build everything for `cfg` and run `job`.
 pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
+    let cfg = &population_memory(cfg);
     let name: EnvName = cfg.run.env.parse().map_err(|e: String| anyhow!(e))?;
     let mut rng = eatc_core::rng_from_seed(cfg.run.seed ^ 0xb01d_0000_0000_0001);
     match name {
@@ -81,6 +86,30 @@ pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
     }
 }
 
+/// POET keeps a population of agents, each with its replay buffer: their
+/// capacity is capped at `POET_REPLAY_CAPACITY` so that `poet.max_active`
+/// agents fit in memory on one machine (docs/baselines/poet.md).
+fn population_memory(cfg: &RunConfig) -> RunConfig {
+    const POET_REPLAY_CAPACITY: usize = 200_000;
+    let mut cfg = cfg.clone();
+    if cfg.trainer.method == Method::Poet {
+        for cap in [
+            &mut cfg.sac.buffer_capacity,
+            &mut cfg.discrete_sac.buffer_capacity,
+        ] {
+            if *cap > POET_REPLAY_CAPACITY {
+                tracing::info!(
+                    from = *cap,
+                    to = POET_REPLAY_CAPACITY,
+                    "poet: replay capacity per agent capped"
+                );
+                *cap = POET_REPLAY_CAPACITY;
+            }
+        }
+    }
+    cfg
+}
+
 /// A continuous-action environment: SAC agent.
 fn continuous<E: Perturbable + Restore + EnvParams + 'static>(
     env: E,
@@ -98,6 +127,37 @@ fn continuous<E: Perturbable + Restore + EnvParams + 'static>(
     go(env, make, cfg, rng, job)
 }
 
+/// The trainer with the EAT-C planner and adversarial generator; the method
+/// switch in `tcfg` decides which of them run (a flat method runs neither).
+fn flat_trainer<E, A>(
+    env: E,
+    agent: A,
+    cfg: &RunConfig,
+    rng: &mut eatc_core::Rng,
+    tcfg: eatc_core::trainer::TrainerConfig,
+    seed: u64,
+) -> Result<Trainer<E, A, PathPlanner, AdversarialGenerator>>
+where
+    E: Perturbable + Restore,
+    A: Agent,
+{
+    let spec = env.spec().clone();
+    let planner = PathPlanner::new(
+        cfg.planner.clone(),
+        &spec.goal,
+        spec.context_dim,
+        spec.goal_tolerance,
+        rng,
+    )?;
+    let generator = AdversarialGenerator::new(
+        cfg.envgen.clone(),
+        generator_state_dim(&env),
+        env.perturbation_space(),
+        rng,
+    )?;
+    Ok(Trainer::new(env, agent, planner, generator, tcfg, seed))
+}
+
 /// Build the method's strategy around `env` and agents from `make_agent`, then run `job`.
 fn go<E, A>(
     env: E,
@@ -110,36 +170,66 @@ where
     E: Perturbable + Restore + EnvParams + 'static,
     A: Agent + Persist + 'static,
 {
-    let spec = env.spec().clone();
     let method = cfg.trainer.method;
     let seed = cfg.run.seed;
     let tcfg = cfg.trainer.clone();
     let agent = make_agent(rng).map_err(|e| anyhow!(e))?;
-    let planner = |rng: &mut eatc_core::Rng| {
-        PathPlanner::new(
-            cfg.planner.clone(),
-            &spec.goal,
-            spec.context_dim,
-            spec.goal_tolerance,
-            rng,
-        )
-    };
     let mut strategy: Box<dyn Strategy> = match method {
         Method::Eatc | Method::NoEg | Method::NoPlanner | Method::Sac | Method::SgtPg => {
-            let planner = planner(rng)?;
-            let generator = AdversarialGenerator::new(
-                cfg.envgen.clone(),
-                generator_state_dim(&env),
-                env.perturbation_space(),
+            Box::new(flat_trainer(env, agent, cfg, rng, tcfg, seed)?)
+        }
+        Method::AlpGmm | Method::AlpGmmAll => {
+            let teacher = AlpGmm::new(cfg.alp_gmm.clone(), method == Method::AlpGmmAll, &env, rng)
+                .map_err(|e| anyhow!(e))?;
+            let trainer = flat_trainer(env, agent, cfg, rng, tcfg, seed)?;
+            Box::new(trainer.with_teacher(Box::new(teacher)))
+        }
+        Method::EatcEgPoet => {
+            cfg.poet.validate().map_err(|e| anyhow!(e))?;
+            let spec = env.spec().clone();
+            let planner = PathPlanner::new(
+                cfg.planner.clone(),
+                &spec.goal,
+                spec.context_dim,
+                spec.goal_tolerance,
                 rng,
             )?;
+            let generator = PoetMutation::new(cfg.poet.clone(), env.perturbation_space(), rng);
             Box::new(Trainer::new(env, agent, planner, generator, tcfg, seed))
+        }
+        Method::Poet => {
+            // the first pair's agent is made by the strategy itself
+            drop(agent);
+            Box::new(
+                Poet::new(env, Box::new(make_agent), cfg.poet.clone(), tcfg, seed)
+                    .map_err(|e| anyhow!(e))?,
+            )
+        }
+        Method::Vds => {
+            let spec = env.spec().clone();
+            let teacher = Vds::new(
+                cfg.vds.clone(),
+                agent_input_dim(&env),
+                spec.action.flat_dim(),
+                rng,
+            )
+            .map_err(|e| anyhow!(e))?;
+            let trainer = flat_trainer(env, agent, cfg, rng, tcfg, seed)?;
+            Box::new(trainer.with_teacher(Box::new(teacher)))
+        }
+        Method::Hrl => {
+            // the high level: a continuous SAC acting in the goal space
+            let goal = env.spec().goal.clone();
+            let high = Sac::new(cfg.sac.clone(), agent_input_dim(&env), &goal, 0, rng)
+                .context("building the high-level SAC")?;
+            Box::new(
+                Hrl::new(env, high, agent, cfg.hrl.clone(), tcfg, seed).map_err(|e| anyhow!(e))?,
+            )
         }
         Method::Ecological => Box::new(
             Ecological::new(env, agent, cfg.ecological.clone(), tcfg, seed)
                 .map_err(|e| anyhow!(e))?,
         ),
-        other => bail!("method `{other}` is not implemented by this eatc build"),
     };
     let tr = &mut *strategy;
     match job {

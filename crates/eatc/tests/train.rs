@@ -220,9 +220,16 @@ fn every_baseline_trains_on_every_benchmark_at_the_smoke_preset() {
             .iter()
             .map(|(env, method, _)| {
                 let dir = tmp(&format!("baseline-{env}-{method}"));
+                // POET reproduces every iteration, from any score, so that a short run mutates
+                let extra: &[&str] = if *method == "poet" {
+                    &["--set", "poet.n_mutation=1", "--set", "poet.reproduction_threshold=0"]
+                } else {
+                    &[]
+                };
                 let child = eatc()
                     .args(train_args(env, &dir))
                     .args(["--method", method, "--set", "trainer.total_env_steps=400"])
+                    .args(extra)
                     .stdout(std::process::Stdio::piped())
                     .stderr(std::process::Stdio::piped())
                     .spawn()

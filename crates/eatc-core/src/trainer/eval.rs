@@ -23,6 +23,9 @@ pub struct SplitReport {
     pub collision_rate: f64,
     /// Mean episode length.
     pub mean_steps: f64,
+    /// Mean fraction of key steps (phases) completed.
+    #[serde(default)]
+    pub mean_progress: f64,
 }
 
 /// The two Table 2 columns.
@@ -45,6 +48,18 @@ pub struct EvalEpisode {
     pub collided: bool,
     /// Environment steps.
     pub steps: usize,
+    /// Fraction of the task's phases (key steps) completed, in [0, 1]: a
+    /// graded measure of progress where success is still rare.
+    pub progress: f32,
+}
+
+impl EvalEpisode {
+    /// Set [`EvalEpisode::progress`] from the environment's phase.
+    pub fn with_progress_of<E: crate::GoalEnv + ?Sized>(mut self, env: &E) -> Self {
+        let phases = env.phases().max(1);
+        self.progress = (env.phase().min(phases) as f32) / phases as f32;
+        self
+    }
 }
 
 /// The evaluation RNG of test episode `salt` of a run seeded `seed`: every
@@ -79,12 +94,14 @@ pub fn evaluate_with(
             r.mean_return += e.ret as f64;
             r.collision_rate += e.collided as u8 as f64;
             r.mean_steps += e.steps as f64;
+            r.mean_progress += e.progress as f64;
         }
         for v in [
             &mut r.success_rate,
             &mut r.mean_return,
             &mut r.collision_rate,
             &mut r.mean_steps,
+            &mut r.mean_progress,
         ] {
             *v /= m as f64;
         }
@@ -111,7 +128,9 @@ where
         let seed = self.seed;
         evaluate_with(suite, seed, tasks, |task, rng| {
             let train_rng = std::mem::replace(&mut self.state.rng, rng.clone());
-            let result = self.eval_task_inner(task);
+            let result = self
+                .eval_task_inner(task)
+                .map(|e| e.with_progress_of(&self.env));
             self.state.rng = train_rng;
             result
         })
@@ -120,7 +139,9 @@ where
     /// One test episode of the test protocol on `task`, with evaluation RNG `salt`.
     pub fn eval_task(&mut self, task: TaskRef, salt: u64) -> Result<EvalEpisode, TrainError> {
         let train_rng = std::mem::replace(&mut self.state.rng, eval_rng(self.seed, salt));
-        let result = self.eval_task_inner(task);
+        let result = self
+            .eval_task_inner(task)
+            .map(|e| e.with_progress_of(&self.env));
         self.state.rng = train_rng;
         result
     }
@@ -170,6 +191,7 @@ where
                     ret,
                     collided: false,
                     steps,
+                    progress: 0.0,
                 });
             }
             if r.env_ended {
@@ -178,6 +200,7 @@ where
                     ret,
                     collided: r.collided,
                     steps,
+                    progress: 0.0,
                 });
             }
         }
@@ -186,6 +209,7 @@ where
             ret,
             collided: false,
             steps,
+            progress: 0.0,
         })
     }
 }

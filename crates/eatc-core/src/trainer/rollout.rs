@@ -166,5 +166,5 @@ pub fn flat_episode<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             break;
         }
     }
-    out
+    out.with_progress_of(env)
 }
