@@ -10,12 +10,8 @@
 //! training layouts; every (split, env, task) has its own RNG stream.
 
 use crate::feasibility::OccupancyGrid;
-use crate::geometry::{
-    dist, point_box_distance, segment_box_distance, table3, wall_clearance, Theta,
-};
-use crate::world::{
-    arm_chain, BASE_RADIUS, LINK_LENGTH, LINK_RADIUS, N_JOINTS, OBJECT_RADIUS, START_JOINTS,
-};
+use crate::geometry::{point_box_distance, segment_box_distance, table3, Theta};
+use crate::world::{arm_chain, BASE_RADIUS, LINK_LENGTH, LINK_RADIUS, N_JOINTS};
 use crate::PusherError;
 use eatc_core::{rng_from_seed, Rng, Split};
 use rand::Rng as _;
@@ -105,33 +101,13 @@ pub fn draw_task(
         let goal = uniform2(rng, -0.35, -0.2);
         let object = uniform2(rng, -0.15, 0.1);
         let robot = uniform2(rng, -0.05, 0.3);
-        let (angles, origins, ee) = arm_chain(robot, &START_JOINTS);
-        let arm_ok = (0..N_JOINTS).all(|i| {
-            let a = origins[i];
-            let b = [
-                a[0] + LINK_LENGTH * angles[i].cos(),
-                a[1] + LINK_LENGTH * angles[i].sin(),
-            ];
-            crate::geometry::point_segment_distance(object, a, b)
-                >= OBJECT_RADIUS + LINK_RADIUS + CLEARANCE
-                && wall_clearance(b, LINK_RADIUS + CLEARANCE) >= 0.0
-        });
-        let ok = arm_ok
-            && dist(robot, object) >= BASE_RADIUS + OBJECT_RADIUS + CLEARANCE
-            && dist(ee, object) > tolerance
-            && dist(object, goal) > tolerance
-            && wall_clearance(robot, BASE_RADIUS + CLEARANCE) >= 0.0
-            && obstacles.iter().all(|t| {
-                robot_clear_of_box(robot, &START_JOINTS, t)
-                    && point_box_distance(object, t) >= OBJECT_RADIUS + CLEARANCE
-                    && point_box_distance(goal, t) >= OBJECT_RADIUS + CLEARANCE
-            });
-        if ok && grid.feasible(obstacles, BASE_RADIUS, robot, object, goal) {
-            return Some(Task {
-                robot,
-                object,
-                goal,
-            });
+        let task = Task {
+            robot,
+            object,
+            goal,
+        };
+        if crate::task_params::placement_valid(&task, obstacles, tolerance, grid) {
+            return Some(task);
         }
     }
     None

@@ -127,6 +127,22 @@ fn continuous<E: Perturbable + Restore + EnvParams + 'static>(
     go(env, make, cfg, rng, job)
 }
 
+/// The EAT-C planner for `env`'s goal space and context.
+fn path_planner<E: Env + ?Sized>(
+    env: &E,
+    cfg: &RunConfig,
+    rng: &mut eatc_core::Rng,
+) -> Result<PathPlanner> {
+    let spec = env.spec();
+    Ok(PathPlanner::new(
+        cfg.planner.clone(),
+        &spec.goal,
+        spec.context_dim,
+        spec.goal_tolerance,
+        rng,
+    )?)
+}
+
 /// The trainer with the EAT-C planner and adversarial generator; the method
 /// switch in `tcfg` decides which of them run (a flat method runs neither).
 fn flat_trainer<E, A>(
@@ -141,14 +157,7 @@ where
     E: Perturbable + Restore,
     A: Agent,
 {
-    let spec = env.spec().clone();
-    let planner = PathPlanner::new(
-        cfg.planner.clone(),
-        &spec.goal,
-        spec.context_dim,
-        spec.goal_tolerance,
-        rng,
-    )?;
+    let planner = path_planner(&env, cfg, rng)?;
     let generator = AdversarialGenerator::new(
         cfg.envgen.clone(),
         generator_state_dim(&env),
@@ -179,21 +188,14 @@ where
             Box::new(flat_trainer(env, agent, cfg, rng, tcfg, seed)?)
         }
         Method::AlpGmm | Method::AlpGmmAll => {
-            let teacher = AlpGmm::new(cfg.alp_gmm.clone(), method == Method::AlpGmmAll, &env, rng)
+            let teacher = AlpGmm::new(cfg.alp_gmm, method == Method::AlpGmmAll, &env, rng)
                 .map_err(|e| anyhow!(e))?;
             let trainer = flat_trainer(env, agent, cfg, rng, tcfg, seed)?;
             Box::new(trainer.with_teacher(Box::new(teacher)))
         }
         Method::EatcEgPoet => {
             cfg.poet.validate().map_err(|e| anyhow!(e))?;
-            let spec = env.spec().clone();
-            let planner = PathPlanner::new(
-                cfg.planner.clone(),
-                &spec.goal,
-                spec.context_dim,
-                spec.goal_tolerance,
-                rng,
-            )?;
+            let planner = path_planner(&env, cfg, rng)?;
             let generator = PoetMutation::new(cfg.poet.clone(), env.perturbation_space(), rng);
             Box::new(Trainer::new(env, agent, planner, generator, tcfg, seed))
         }
