@@ -30,6 +30,9 @@ pub struct ArmState {
     pub task: Option<TaskRef>,
     /// Joint positions.
     pub q: Vec<f64>,
+    /// Joint positions at the start of the task (the suite's, or the ones set
+    /// by [`EnvParams::set_task_params`]).
+    pub start_q: Vec<f64>,
     /// Joint velocities of the last step.
     pub qdot: Vec<f64>,
     /// Obstacle parameters θ (flat, `PARAMS_PER_OBSTACLE` per obstacle).
@@ -103,6 +106,7 @@ pub struct ArmEnv {
     obstacles: Vec<Obstacle>,
     perturbation_space: Space,
     param_space: Space,
+    task_param_space: Space,
     ranges: Vec<(f64, f64)>,
     cache: HashMap<TaskRef, TaskData>,
     state: ArmState,
@@ -235,10 +239,24 @@ impl ArmEnv {
             low: tile(r.min, 1.0),
             high: tile(r.max, 1.0),
         };
-        let ranges = chain.limits().iter().map(|l| l.sample_range()).collect();
+        let ranges: Vec<(f64, f64)> = chain.limits().iter().map(|l| l.sample_range()).collect();
+        // start joints (the suite's sampling ranges), then the goal (the workspace)
+        let task_param_space = Space::Box {
+            low: ranges
+                .iter()
+                .map(|r| r.0 as f32)
+                .chain(w.low.iter().map(|&v| v as f32))
+                .collect(),
+            high: ranges
+                .iter()
+                .map(|r| r.1 as f32)
+                .chain(w.high.iter().map(|&v| v as f32))
+                .collect(),
+        };
         let state = ArmState {
             task: None,
             q: rest.clone(),
+            start_q: rest.clone(),
             qdot: vec![0.0; n],
             theta: vec![0.0; PARAMS_PER_OBSTACLE * k],
             goal: [0.0; 3],
@@ -265,6 +283,7 @@ impl ArmEnv {
             obstacles: Vec::with_capacity(k),
             perturbation_space,
             param_space,
+            task_param_space,
             ranges,
             cache: HashMap::new(),
             state,
@@ -577,6 +596,92 @@ impl ArmEnv {
         }
     }
 
+    /// Feasibility of a task placement on the current obstacles, under the
+    /// rules of the suite's task generator: the start configuration is
+    /// collision-free with its tip in the workspace, the goal is at least ε
+    /// outside every cube and at least `min_goal_distance` from the start tip,
+    /// a collision-free IK solution of the goal exists (the stored one when the
+    /// goal is unchanged and still free), and the bounded RRT-Connect connects
+    /// start and goal configuration. Returns `(start tip, goal configuration)`.
+    fn task_feasible(&mut self, start: &[f64], goal: [f64; 3]) -> Option<([f64; 3], Vec<f64>)> {
+        let obstacles = self.obstacles.clone();
+        let start_ee = self.ee_of(start);
+        if !self.in_workspace(start_ee) || !self.config_is_free(start) {
+            return None;
+        }
+        let gv = DVec3::from_array(goal);
+        if !point_clear(goal, &obstacles, self.cfg.goal_tolerance)
+            || (gv - DVec3::from_array(start_ee)).length() < self.cfg.min_goal_distance
+        {
+            return None;
+        }
+        let words: Vec<u64> = self
+            .state
+            .theta
+            .iter()
+            .chain(start)
+            .chain(&goal)
+            .map(|v| v.to_bits())
+            .collect();
+        let seed = hash_words(&words);
+        let stored = self.state.goal_q.clone();
+        let goal_q = if goal == self.state.goal && self.config_is_free(&stored) {
+            stored
+        } else {
+            let mut rng = rng_from_seed(seed ^ 0x60a1);
+            let (chain, checker, frames) = (&self.chain, &mut self.checker, &mut self.frames);
+            let sol = self.ik.solve(chain, gv, start, &mut rng, |c| {
+                Self::free(chain, checker, frames, &obstacles, c)
+            });
+            if !sol.converged {
+                return None;
+            }
+            sol.q
+        };
+        self.plan(start, &goal_q, &obstacles, seed)
+            .path
+            .map(|_| (start_ee, goal_q))
+    }
+
+    /// Clip `p` into the task-parameter bounds, check the placement
+    /// ([`ArmEnv::task_feasible`]) and, when valid, rebuild the episode with
+    /// it; otherwise leave the state unchanged.
+    fn apply_task_params(&mut self, p: &[f32]) -> Perturbation {
+        let n = self.chain.dof();
+        assert_eq!(
+            p.len(),
+            n + 3,
+            "set_task_params: p must have {} values (dof + 3)",
+            n + 3
+        );
+        let mut v = p.to_vec();
+        self.task_param_space.clip(&mut v);
+        let start: Vec<f64> = v[..n].iter().map(|&x| f64::from(x)).collect();
+        let goal = [f64::from(v[n]), f64::from(v[n + 1]), f64::from(v[n + 2])];
+        let Some((start_ee, goal_q)) = self.task_feasible(&start, goal) else {
+            self.counters.infeasible_proposals += 1;
+            tracing::trace!(?start, ?goal, "arm: infeasible task placement rejected");
+            return Perturbation::RevertedInfeasible;
+        };
+        let s = &mut self.state;
+        s.q.copy_from_slice(&start);
+        s.start_q = start;
+        s.qdot.fill(0.0);
+        s.goal = goal;
+        s.goal_q = goal_q;
+        s.start_ee = start_ee;
+        s.ee = start_ee;
+        s.phase = 0;
+        s.done = false;
+        s.last_step_collided = false;
+        self.info = ArmStepInfo {
+            collided: false,
+            qp: None,
+        };
+        self.counters.accepted_proposals += 1;
+        Perturbation::Accepted
+    }
+
     fn write_obs(&self, obs: &mut [f32]) {
         assert_eq!(
             obs.len(),
@@ -634,7 +739,8 @@ impl Env for ArmEnv {
         let n = self.chain.dof();
         self.state = ArmState {
             task: Some(task),
-            q: data.start_q,
+            q: data.start_q.clone(),
+            start_q: data.start_q,
             qdot: vec![0.0; n],
             theta: data.theta,
             goal: data.goal,
@@ -869,6 +975,41 @@ impl EnvParams for ArmEnv {
             "set_params: theta has the wrong length"
         );
         self.apply_theta(theta.iter().map(|&v| f64::from(v)).collect())
+    }
+
+    /// `[q_0, …, q_{dof−1}, goal x, goal y, goal z]`: the start joint
+    /// configuration (rad, within the ranges the suite samples starts from)
+    /// and the goal of the end effector (m, within the workspace).
+    fn task_param_space(&self) -> Option<&Space> {
+        Some(&self.task_param_space)
+    }
+
+    fn task_params(&self, out: &mut [f32]) {
+        let n = self.chain.dof();
+        assert_eq!(
+            out.len(),
+            n + 3,
+            "task_params: out must have {} values (dof + 3)",
+            n + 3
+        );
+        for (o, q) in out.iter_mut().zip(&self.state.start_q) {
+            *o = *q as f32;
+        }
+        for i in 0..3 {
+            out[n + i] = self.state.goal[i] as f32;
+        }
+    }
+
+    /// Clipped into the bounds. Rejected (state unchanged, counted in
+    /// [`ArmCounters::infeasible_proposals`]) when the start configuration
+    /// collides or puts the tip outside the workspace, the goal lies within ε
+    /// of a cube or nearer than `min_goal_distance` to the start tip, no
+    /// collision-free IK solution of the goal exists or RRT-Connect finds no
+    /// path; otherwise the episode restarts from the new start (step count
+    /// kept: meant to be called right after a reset, which restores the
+    /// suite's task).
+    fn set_task_params(&mut self, p: &[f32]) -> Perturbation {
+        self.apply_task_params(p)
     }
 }
 

@@ -124,6 +124,46 @@ pub(crate) const fn family(s: Split) -> u64 {
     }
 }
 
+/// The key-step target cells of a task whose objects were placed at `placed`
+/// (in [`task_state`]'s object order) with the agent at `agent`: the placed
+/// cells themselves, except in scavenging, where the food nearer the agent
+/// (BFS steps to a neighbour of it, ties to the first placed) comes first and
+/// the third slot repeats the second food.
+pub(crate) fn phase_targets(
+    kind: TaskKind,
+    grid: &[Cell; CELLS],
+    agent: Pos,
+    placed: [Pos; 3],
+) -> [Pos; 3] {
+    let mut targets = placed;
+    if kind == TaskKind::Scavenging {
+        let dist = distances(agent, walkable(grid) | 1u128 << agent.index());
+        let near = |p: Pos| {
+            Dir::ALL
+                .iter()
+                .filter_map(|d| p.step(*d))
+                .map(|n| dist[n.index()])
+                .min()
+                .unwrap_or(u16::MAX)
+        };
+        if near(placed[1]) < near(placed[0]) {
+            targets.swap(0, 1);
+        }
+        targets[2] = targets[1];
+    }
+    targets
+}
+
+/// The objects [`task_state`] places for `kind`, in order (the third of
+/// scavenging is the predator, not a key-step object).
+pub(crate) const fn task_objects(kind: TaskKind) -> [Cell; 3] {
+    match kind {
+        TaskKind::Hunting => [Cell::Wood, Cell::Metal, Cell::Deer],
+        TaskKind::Scavenging => [Cell::Food, Cell::Food, Cell::Predator],
+        TaskKind::Salad => [Cell::Lettuce, Cell::Tomato, Cell::Plate],
+    }
+}
+
 /// The start state of `task` on `layout`; the dynamics RNG is seeded from `dyn_seed`.
 pub(crate) fn task_state(
     cfg: &GridConfig,
@@ -147,11 +187,7 @@ pub(crate) fn task_state(
         };
         // keep the agent's cell free while placing objects
         grid[agent.index()] = Cell::Wall;
-        let objects: [Cell; 3] = match kind {
-            TaskKind::Hunting => [Cell::Wood, Cell::Metal, Cell::Deer],
-            TaskKind::Scavenging => [Cell::Food, Cell::Food, Cell::Predator],
-            TaskKind::Salad => [Cell::Lettuce, Cell::Tomato, Cell::Plate],
-        };
+        let objects = task_objects(kind);
         let mut placed = [agent; 3];
         let mut ok = true;
         for (k, obj) in objects.iter().enumerate() {
@@ -179,23 +215,7 @@ pub(crate) fn task_state(
         if !ok || !feasible(&grid, agent, kind) {
             continue;
         }
-        let mut targets = placed;
-        if kind == TaskKind::Scavenging {
-            // the nearer food first (BFS steps to a neighbour of it)
-            let dist = distances(agent, walkable(&grid) | 1u128 << agent.index());
-            let near = |p: Pos| {
-                Dir::ALL
-                    .iter()
-                    .filter_map(|d| p.step(*d))
-                    .map(|n| dist[n.index()])
-                    .min()
-                    .unwrap_or(u16::MAX)
-            };
-            if near(placed[1]) < near(placed[0]) {
-                targets.swap(0, 1);
-            }
-            targets[2] = targets[1];
-        }
+        let targets = phase_targets(kind, &grid, agent, placed);
         let (deer, predator) = match kind {
             TaskKind::Hunting => (Some(placed[2]), None),
             TaskKind::Scavenging => (None, Some(placed[2])),

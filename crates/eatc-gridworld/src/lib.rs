@@ -37,6 +37,7 @@ mod perturb;
 mod render;
 pub mod solver;
 mod state;
+mod task_params;
 
 pub use action::{Action, NUM_ACTIONS};
 pub use cell::{recipe, Cell, Dir, Pos, CELLS, SIZE, VIEW_CHANNELS};

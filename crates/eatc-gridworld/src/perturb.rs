@@ -191,4 +191,25 @@ impl EnvParams for GridEnv {
             Perturbation::RevertedInfeasible
         }
     }
+
+    /// The agent's start cell, then the cells of the task's key-step objects
+    /// (hunting: wood, metal, deer; salad: lettuce, tomato, plate; scavenging:
+    /// the two foods), each coordinate in `[1, 8]` (see `task_params.rs`).
+    fn task_param_space(&self) -> Option<&Space> {
+        Some(&self.task_param_space)
+    }
+
+    /// The start cell and the key-step targets as placed (scavenging: the
+    /// nearer food first).
+    fn task_params(&self, out: &mut [f32]) {
+        self.write_task_params(out);
+    }
+
+    /// Clipped and rounded to cells. Rejected (state unchanged, counted in
+    /// [`GridEnv::perturb_stats`]) when a cell is not empty, two share a cell,
+    /// the predator would start too near, or the task becomes infeasible;
+    /// otherwise the episode is rebuilt with the new placement.
+    fn set_task_params(&mut self, p: &[f32]) -> Perturbation {
+        self.apply_task_params(p)
+    }
 }

@@ -201,6 +201,7 @@ fn every_baseline_trains_on_every_benchmark_at_the_smoke_preset() {
     let methods = [
         ("sgt-pg", false),
         ("alp-gmm", true),
+        ("alp-gmm-all", true),
         ("poet", true),
         ("eatc-eg-poet", true),
         ("ecological", true),
@@ -213,7 +214,6 @@ fn every_baseline_trains_on_every_benchmark_at_the_smoke_preset() {
             jobs.push((env, method, changes_envs));
         }
     }
-    jobs.push(("pusher", "alp-gmm-all", true));
     // two runs at a time (the CI machine has two cores)
     for pair in jobs.chunks(2) {
         let running: Vec<_> = pair
@@ -222,7 +222,12 @@ fn every_baseline_trains_on_every_benchmark_at_the_smoke_preset() {
                 let dir = tmp(&format!("baseline-{env}-{method}"));
                 // POET reproduces every iteration, from any score, so that a short run mutates
                 let extra: &[&str] = if *method == "poet" {
-                    &["--set", "poet.n_mutation=1", "--set", "poet.reproduction_threshold=0"]
+                    &[
+                        "--set",
+                        "poet.n_mutation=1",
+                        "--set",
+                        "poet.reproduction_threshold=0",
+                    ]
                 } else {
                     &[]
                 };
@@ -266,22 +271,6 @@ fn every_baseline_trains_on_every_benchmark_at_the_smoke_preset() {
             assert!(dir.join("checkpoint/COMPLETE").exists(), "{env} {method}");
         }
     }
-}
-
-#[test]
-fn alp_gmm_all_names_the_environments_that_expose_task_parameters() {
-    let dir = tmp("alp-all-grid");
-    let out = eatc()
-        .args(train_args("gridworld-hunting", &dir))
-        .args(["--method", "alp-gmm-all"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("gridworld-hunting") && err.contains("task"),
-        "{err}"
-    );
 }
 
 #[test]
