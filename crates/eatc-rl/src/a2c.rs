@@ -23,10 +23,10 @@ use crate::common::{guard, guard_param, tensor_err, ActMode};
 use crate::config::A2cConfig;
 use crate::math::{fill_standard_normal, n_step_returns, HALF_LN_2PI};
 use crate::nets::{InferScratch, Net};
-use crate::optim::AdamState;
+use crate::optim::{adam_step, export_adam, import_adam};
 use crate::RlError;
 use eatc_core::{Rng, Space};
-use eatc_tensor::{AdamConfig, Graph, ParamId, ParamStore, SaveLayout, Threads};
+use eatc_tensor::{Adam, AdamConfig, Graph, ParamId, ParamStore, SaveLayout, Threads};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -123,7 +123,7 @@ pub struct A2c {
     policy: Net,
     value: Net,
     log_std: Option<ParamId>,
-    opt: AdamState,
+    opt: Adam,
     rollout: Rollout,
     g: Graph,
     scratch: InferScratch,
@@ -175,7 +175,7 @@ impl A2c {
             )),
             PolicyKind::Categorical { .. } => None,
         };
-        let opt = AdamState::new(&store, AdamConfig::with_lr(config.lr));
+        let opt = Adam::new(&store, AdamConfig::with_lr(config.lr));
         Ok(A2c {
             obs_dim,
             kind,
@@ -411,7 +411,7 @@ impl A2c {
             None => store.grad_norm(),
         };
         guard(LEARNER, "gradient norm", grad_norm, step)?;
-        let bad = opt.step(store);
+        let bad = adam_step(opt, store);
         guard_param(LEARNER, bad, step)?;
         *rollout = Rollout::default();
         self.updates = step;
@@ -426,7 +426,7 @@ impl A2c {
         let p = dir.join("a2c.safetensors");
         self.store.save(&p).map_err(|e| tensor_err(&p, e))?;
         let mut arrays = Vec::new();
-        self.opt.export(&self.store, "a2c", &mut arrays);
+        export_adam(&self.opt, &self.store, "a2c", &mut arrays);
         checkpoint::save_arrays(&dir.join("optim.safetensors"), &arrays)?;
         checkpoint::write_json(
             &dir.join("meta.json"),
@@ -465,8 +465,14 @@ impl A2c {
         let p = dir.join("a2c.safetensors");
         a2c.store.load(&p).map_err(|e| tensor_err(&p, e))?;
         let mut arrays = Arrays::load(&dir.join("optim.safetensors"))?;
-        a2c.opt
-            .import(&a2c.store, "a2c", &mut arrays, &meta.adam_steps, &meta_path)?;
+        import_adam(
+            &mut a2c.opt,
+            &a2c.store,
+            "a2c",
+            &mut arrays,
+            &meta.adam_steps,
+            &meta_path,
+        )?;
         arrays.finish()?;
         a2c.rollout = meta.rollout;
         a2c.updates = meta.updates;

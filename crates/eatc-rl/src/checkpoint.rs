@@ -5,7 +5,7 @@
 //! | file | content |
 //! |---|---|
 //! | `meta.json` | format name and version, the learner's config, dimensions, counters (env steps, updates), α / `log α`, the caller's RNG state (ChaCha8, serde), the replay ring cursor |
-//! | `<net>.safetensors` | each network's weights (`actor`, `critic1`, `critic2`, `critic1_target`, `critic2_target`, `policy`, `value`), PyTorch layout (`[out, in]` weights) |
+//! | `<net>.safetensors` | each network's weights (the SACs: `actor`, `critic_qf0`, `critic_qf1`, `critic_target_qf0`, `critic_target_qf1`; A2C: `a2c`), PyTorch layout (`[out, in]` weights) |
 //! | `optim.safetensors` | every Adam moment `"<opt>.m.<param>"`, `"<opt>.v.<param>"` |
 //! | `replay.safetensors` | the valid rows of the replay buffer (`obs`, `actions`, `rewards`, `next_obs`, `terminated`, `truncated`, `goals`), unless skipped with [`ReplaySave::Skip`] |
 //!
@@ -13,8 +13,11 @@
 //! is in there; a missing, truncated or mismatched file is an
 //! [`RlError::Checkpoint`] naming the file and tensor.
 
+use crate::common::tensor_err;
+use crate::optim::{export_adam, import_adam};
 use crate::replay::ReplayBuffer;
 use crate::RlError;
+use eatc_tensor::{Adam, ParamStore};
 use safetensors::{Dtype, SafeTensors};
 use serde::{de::DeserializeOwned, Serialize};
 use std::collections::HashMap;
@@ -143,6 +146,76 @@ impl Arrays {
             )),
         }
     }
+}
+
+/// The weight files of an actor-critic checkpoint (both SACs), in the
+/// order actor, critics, target critics.
+pub(crate) const SAC_STORES: [&str; 5] = [
+    "actor",
+    "critic_qf0",
+    "critic_qf1",
+    "critic_target_qf0",
+    "critic_target_qf1",
+];
+
+/// The optimiser prefixes in `optim.safetensors`: the actor's (for store 0),
+/// then each critic's (stores 1 and 2).
+const SAC_OPTIMS: [&str; 3] = ["actor", "critic0", "critic1"];
+
+/// Save what both SACs share: the five stores ([`SAC_STORES`]), the
+/// optimisers of the actor and the two critics (`opts`, in that order) and
+/// the replay buffer (unless skipped); returns the ring cursor for
+/// `meta.json`.
+pub(crate) fn save_actor_critic(
+    dir: &Path,
+    stores: [&ParamStore; 5],
+    opts: [&Adam; 3],
+    replay: &ReplayBuffer,
+    save: ReplaySave,
+) -> Result<Option<ReplayCursor>, RlError> {
+    create_dir(dir)?;
+    for (name, store) in SAC_STORES.iter().zip(stores) {
+        let p = dir.join(format!("{name}.safetensors"));
+        store.save(&p).map_err(|e| tensor_err(&p, e))?;
+    }
+    let mut arrays = Vec::new();
+    for ((prefix, opt), store) in SAC_OPTIMS.iter().zip(opts).zip(stores) {
+        export_adam(opt, store, prefix, &mut arrays);
+    }
+    save_arrays(&dir.join("optim.safetensors"), &arrays)?;
+    match save {
+        ReplaySave::Include => Ok(Some(save_replay(&dir.join("replay.safetensors"), replay)?)),
+        ReplaySave::Skip => Ok(None),
+    }
+}
+
+/// Load what [`save_actor_critic`] wrote into a freshly built learner's
+/// stores, optimisers (with the step counts `steps` from `meta.json`, named
+/// by `meta` in errors) and replay buffer.
+pub(crate) fn load_actor_critic(
+    dir: &Path,
+    meta: &Path,
+    stores: [&mut ParamStore; 5],
+    opts: [&mut Adam; 3],
+    steps: [&[u64]; 3],
+    cursor: Option<ReplayCursor>,
+    replay: &mut ReplayBuffer,
+) -> Result<(), RlError> {
+    let mut loaded = Vec::with_capacity(5);
+    for (name, store) in SAC_STORES.iter().zip(stores) {
+        let p = dir.join(format!("{name}.safetensors"));
+        store.load(&p).map_err(|e| tensor_err(&p, e))?;
+        loaded.push(&*store);
+    }
+    let mut arrays = Arrays::load(&dir.join("optim.safetensors"))?;
+    for (((prefix, opt), store), steps) in SAC_OPTIMS.iter().zip(opts).zip(loaded).zip(steps) {
+        import_adam(opt, store, prefix, &mut arrays, steps, meta)?;
+    }
+    arrays.finish()?;
+    if let Some(cursor) = cursor {
+        load_replay(&dir.join("replay.safetensors"), cursor, replay)?;
+    }
+    Ok(())
 }
 
 /// Write a JSON file.

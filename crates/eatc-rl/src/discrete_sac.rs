@@ -16,16 +16,16 @@
 //! two critics run on two threads when `threads > 1`, and results do not
 //! depend on the thread count.
 
-use crate::checkpoint::{self, Arrays, ReplayCursor, ReplaySave};
-use crate::common::{guard, guard_param, join, make_pool, tensor_err, ActMode};
+use crate::checkpoint::{self, ReplayCursor, ReplaySave};
+use crate::common::{guard, guard_param, join, make_pool, ActMode};
 use crate::config::{DiscreteSacConfig, EntropyCoef};
 use crate::math::discrete_sac_targets;
 use crate::nets::{InferScratch, Net};
-use crate::optim::{AdamState, ScalarAdam};
+use crate::optim::{adam_step, ScalarAdam};
 use crate::replay::{Batch, ReplayBuffer, Transition};
 use crate::RlError;
 use eatc_core::Rng;
-use eatc_tensor::{AdamConfig, Graph, ParamStore, Threads};
+use eatc_tensor::{Adam, AdamConfig, Graph, ParamStore, Threads};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -94,8 +94,8 @@ pub struct DiscreteSac {
     actor: Model,
     critics: [Model; 2],
     targets: [Model; 2],
-    actor_opt: AdamState,
-    critic_opts: [AdamState; 2],
+    actor_opt: Adam,
+    critic_opts: [Adam; 2],
     adam: AdamConfig,
     log_alpha: f32,
     alpha_opt: ScalarAdam,
@@ -178,8 +178,8 @@ impl DiscreteSac {
             n: n_actions,
             goal_dim,
             target_entropy,
-            actor_opt: AdamState::new(&actor.store, adam),
-            critic_opts: [0, 1].map(|i| AdamState::new(&critics[i].store, adam)),
+            actor_opt: Adam::new(&actor.store, adam),
+            critic_opts: [0, 1].map(|i| Adam::new(&critics[i].store, adam)),
             actor,
             critics,
             targets,
@@ -260,18 +260,6 @@ impl DiscreteSac {
             &self.targets[1].store,
         ]
     }
-    fn stores_mut(&mut self) -> [&mut ParamStore; 5] {
-        let [c0, c1] = &mut self.critics;
-        let [t0, t1] = &mut self.targets;
-        [
-            &mut self.actor.store,
-            &mut c0.store,
-            &mut c1.store,
-            &mut t0.store,
-            &mut t1.store,
-        ]
-    }
-
     /// The policy's probabilities for one observation.
     pub fn probs(&mut self, obs: &[f32], out: &mut [f32]) {
         assert_eq!(out.len(), self.n, "DiscreteSac::probs: out length");
@@ -471,7 +459,10 @@ impl DiscreteSac {
         // Phase 3: the critic steps and the actor step, side by side.
         let [o0, o1] = critic_opts;
         let (y, idx, min_q) = (&*y, &*idx, &*min_q);
-        let train = |lane: &mut Lane, critic: &mut Model, opt: &mut AdamState, q| {
+        let polyak =
+            (step % self.config.target_update_interval as u64 == 0).then_some(self.config.tau);
+        let [t0, t1] = targets;
+        let train = |lane: &mut Lane, critic: &mut Model, opt: &mut Adam, target: &mut Model, q| {
             let g = &mut lane.g_train;
             let qa = g.gather(q, idx);
             let yt = g.constant(y, b, 1);
@@ -484,7 +475,12 @@ impl DiscreteSac {
             }
             critic.store.zero_grad();
             g.backward(loss, &mut critic.store);
-            (lv, q_mean, opt.step(&mut critic.store))
+            let bad = adam_step(opt, &mut critic.store);
+            // The target's Polyak update right after its critic's step.
+            if let (None, Some(tau)) = (&bad, polyak) {
+                target.store.polyak_update(&critic.store, tau);
+            }
+            (lv, q_mean, bad)
         };
         let actor_step = || {
             let mq = g_actor.constant(min_q, b, n);
@@ -495,12 +491,12 @@ impl DiscreteSac {
             let loss = g_actor.mul_scalar(s, 1.0 / b as f32);
             actor.store.zero_grad();
             g_actor.backward(loss, &mut actor.store);
-            actor_opt.step(&mut actor.store)
+            adam_step(actor_opt, &mut actor.store)
         };
         let (((l0, qm0, bad0), bad_a), (l1, _, bad1)) = join(
             par,
-            || join(par, || train(lane0, c0, o0, q0), actor_step),
-            || train(lane1, c1, o1, q1),
+            || join(par, || train(lane0, c0, o0, t0, q0), actor_step),
+            || train(lane1, c1, o1, t1, q1),
         );
         guard(LEARNER, "critic loss", l0, step)?;
         guard(LEARNER, "critic loss", l1, step)?;
@@ -515,13 +511,6 @@ impl DiscreteSac {
             guard(LEARNER, "log alpha", self.log_alpha, step)?;
         }
         self.updates = step;
-        if step % self.config.target_update_interval as u64 == 0 {
-            for i in 0..2 {
-                self.targets[i]
-                    .store
-                    .polyak_update(&self.critics[i].store, self.config.tau);
-            }
-        }
         Ok(DiscreteSacStats {
             critic_loss: 0.5 * (l0 + l1),
             actor_loss,
@@ -540,25 +529,14 @@ impl DiscreteSac {
         replay: ReplaySave,
     ) -> Result<(), RlError> {
         let dir = dir.as_ref();
-        checkpoint::create_dir(dir)?;
-        for (name, store) in STORE_NAMES.iter().zip(self.stores()) {
-            let p = dir.join(format!("{name}.safetensors"));
-            store.save(&p).map_err(|e| tensor_err(&p, e))?;
-        }
-        let mut arrays = Vec::new();
-        self.actor_opt
-            .export(&self.actor.store, "actor", &mut arrays);
-        for i in 0..2 {
-            self.critic_opts[i].export(&self.critics[i].store, &format!("critic{i}"), &mut arrays);
-        }
-        checkpoint::save_arrays(&dir.join("optim.safetensors"), &arrays)?;
-        let replay = match replay {
-            ReplaySave::Include => Some(checkpoint::save_replay(
-                &dir.join("replay.safetensors"),
-                &self.replay,
-            )?),
-            ReplaySave::Skip => None,
-        };
+        let [c0, c1] = &self.critic_opts;
+        let replay = checkpoint::save_actor_critic(
+            dir,
+            self.stores(),
+            [&self.actor_opt, c0, c1],
+            &self.replay,
+            replay,
+        )?;
         checkpoint::write_json(
             &dir.join("meta.json"),
             &Meta {
@@ -607,32 +585,34 @@ impl DiscreteSac {
             &mut init,
         )
         .map_err(|e| RlError::ckpt(&meta_path, e.to_string()))?;
-        for (name, store) in STORE_NAMES.iter().zip(sac.stores_mut()) {
-            let p = dir.join(format!("{name}.safetensors"));
-            store.load(&p).map_err(|e| tensor_err(&p, e))?;
-        }
-        let opt_path = dir.join("optim.safetensors");
-        let mut arrays = Arrays::load(&opt_path)?;
-        sac.actor_opt.import(
-            &sac.actor.store,
-            "actor",
-            &mut arrays,
-            &meta.actor_adam_steps,
+        let DiscreteSac {
+            actor,
+            critics: [c0, c1],
+            targets: [t0, t1],
+            actor_opt,
+            critic_opts: [o0, o1],
+            replay,
+            ..
+        } = &mut sac;
+        checkpoint::load_actor_critic(
+            dir,
             &meta_path,
+            [
+                &mut actor.store,
+                &mut c0.store,
+                &mut c1.store,
+                &mut t0.store,
+                &mut t1.store,
+            ],
+            [actor_opt, o0, o1],
+            [
+                &meta.actor_adam_steps,
+                &meta.critic_adam_steps[0],
+                &meta.critic_adam_steps[1],
+            ],
+            meta.replay,
+            replay,
         )?;
-        for i in 0..2 {
-            sac.critic_opts[i].import(
-                &sac.critics[i].store,
-                &format!("critic{i}"),
-                &mut arrays,
-                &meta.critic_adam_steps[i],
-                &meta_path,
-            )?;
-        }
-        arrays.finish()?;
-        if let Some(cursor) = meta.replay {
-            checkpoint::load_replay(&dir.join("replay.safetensors"), cursor, &mut sac.replay)?;
-        }
         sac.env_steps = meta.env_steps;
         sac.updates = meta.updates;
         sac.log_alpha = meta.log_alpha;
@@ -640,14 +620,6 @@ impl DiscreteSac {
         Ok((sac, meta.rng))
     }
 }
-
-const STORE_NAMES: [&str; 5] = [
-    "actor",
-    "critic_qf0",
-    "critic_qf1",
-    "critic_target_qf0",
-    "critic_target_qf1",
-];
 
 #[cfg(test)]
 mod tests {

@@ -56,6 +56,72 @@ pub fn squashed_gaussian_log_prob(mean: &[f32], log_std: &[f32], eps: &[f32]) ->
     lp
 }
 
+/// The tanh-squashed Gaussian policy head, fused: for each row of `heads`
+/// (`[rows, 2A]`, `A = act_dim`: the mean `μ` then the raw log-σ `l`) and noise `eps`
+/// (`[rows, A]`), with `ls = clamp(l, lo, hi)`, `u = μ + e^{ls} ε`, writes
+/// `a = tanh(u)` (`[rows, A]`) and
+/// `logp = Σ_i [−½ ε_i² − ls_i − ½ ln 2π − ln(1 − tanh² u_i)]` (`[rows]`) —
+/// [`squashed_gaussian_log_prob`] on every row. (The Gaussian term uses ε
+/// itself: `(u − μ)/σ = ε` exactly in real arithmetic.)
+pub fn squash_forward(
+    heads: &[f32],
+    eps: &[f32],
+    act_dim: usize,
+    lo: f32,
+    hi: f32,
+    a: &mut [f32],
+    logp: &mut [f32],
+) {
+    let ad = act_dim;
+    for r in 0..logp.len() {
+        let (mu, ls) = heads[r * 2 * ad..(r + 1) * 2 * ad].split_at(ad);
+        let e = &eps[r * ad..(r + 1) * ad];
+        let out = &mut a[r * ad..(r + 1) * ad];
+        let mut lp = 0.0;
+        for i in 0..ad {
+            let l = ls[i].clamp(lo, hi);
+            let u = mu[i] + l.exp() * e[i];
+            out[i] = u.tanh();
+            lp += -0.5 * e[i] * e[i] - l - HALF_LN_2PI - log_one_minus_tanh_sq(u);
+        }
+        logp[r] = lp;
+    }
+}
+
+/// The reverse of [`squash_forward`]: from the upstream gradients `ga`
+/// (`∂L/∂a`, `[rows, A]`) and `gl` (`∂L/∂logp`, the same for every row),
+/// writes `∂L/∂heads` (`[rows, 2A]`, `A = act_dim`) into `out`. With `u = μ + σ ε`:
+/// `∂L/∂u = ga (1 − a²) + 2 gl a` (as `∂/∂u [−ln(1 − tanh² u)] = 2 tanh u`),
+/// `∂L/∂μ = ∂L/∂u`, `∂L/∂l = ∂L/∂u · σ ε − gl` where `lo ≤ l ≤ hi`, else 0.
+pub fn squash_backward(
+    heads: &[f32],
+    eps: &[f32],
+    a: &[f32],
+    ga: &[f32],
+    gl: f32,
+    act_dim: usize,
+    lo: f32,
+    hi: f32,
+    out: &mut [f32],
+) {
+    let ad = act_dim;
+    for r in 0..ga.len().checked_div(ad).unwrap_or(0) {
+        let ls_l = &heads[r * 2 * ad + ad..(r + 1) * 2 * ad];
+        let (dmu, dls) = out[r * 2 * ad..(r + 1) * 2 * ad].split_at_mut(ad);
+        for i in 0..ad {
+            let k = r * ad + i;
+            let du = ga[k] * (1.0 - a[k] * a[k]) + 2.0 * gl * a[k];
+            dmu[i] = du;
+            let l = ls_l[i];
+            dls[i] = if l >= lo && l <= hi {
+                du * l.exp() * eps[k] - gl
+            } else {
+                0.0
+            };
+        }
+    }
+}
+
 /// SAC's critic target for a batch:
 /// `y_k = r_k + γ (1 − done_k) (min(q1_k, q2_k) − α log π_k)` with the target
 /// critics' values `q1`, `q2` at `(s', ã')` and `log π(ã'|s')`. `done` is
@@ -218,6 +284,49 @@ mod tests {
             mean.abs() < 0.03 && (var - 1.0).abs() < 0.05,
             "{mean} {var}"
         );
+    }
+
+    #[test]
+    fn fused_squash_matches_the_reference_and_finite_differences() {
+        // 3 rows, 2 action dims; row 2's second log-σ is clamped.
+        let heads = [
+            0.3f32, -1.2, -0.5, 0.4, 1.5, 0.1, 0.2, -0.7, -0.4, 0.2, 0.1, 9.0,
+        ];
+        let eps = [0.7f32, -0.3, 0.2, 1.1, -1.4, 0.5];
+        let (lo, hi) = (-20.0, 2.0);
+        let mut a = [0.0f32; 6];
+        let mut lp = [0.0f32; 3];
+        squash_forward(&heads, &eps, 2, lo, hi, &mut a, &mut lp);
+        for r in 0..3 {
+            let h = &heads[r * 4..r * 4 + 4];
+            let ls = [h[2].clamp(lo, hi), h[3].clamp(lo, hi)];
+            let want = squashed_gaussian_log_prob(&h[..2], &ls, &eps[r * 2..r * 2 + 2]);
+            assert!((lp[r] - want).abs() < 1e-5, "row {r}: {} vs {want}", lp[r]);
+        }
+        // L = Σ ga ⊙ a + gl Σ logp, in f64 by central differences.
+        let ga = [0.5f32, -1.0, 0.25, 2.0, -0.3, 0.8];
+        let gl = 0.7f32;
+        let loss = |h: &[f32]| {
+            let (mut a, mut lp) = ([0.0f32; 6], [0.0f32; 3]);
+            squash_forward(h, &eps, 2, lo, hi, &mut a, &mut lp);
+            let s: f64 = a.iter().zip(&ga).map(|(x, g)| f64::from(x * g)).sum();
+            s + f64::from(gl) * lp.iter().map(|&v| f64::from(v)).sum::<f64>()
+        };
+        let mut d = [0.0f32; 12];
+        squash_backward(&heads, &eps, &a, &ga, gl, 2, lo, hi, &mut d);
+        assert_eq!(d[11], 0.0, "a clamped log-σ gets no gradient");
+        for k in 0..11 {
+            let step = 1e-3f32;
+            let (mut p, mut m) = (heads, heads);
+            p[k] += step;
+            m[k] -= step;
+            let num = (loss(&p) - loss(&m)) / (2.0 * f64::from(step));
+            assert!(
+                (f64::from(d[k]) - num).abs() < 2e-3 * (1.0 + num.abs()),
+                "d heads[{k}]: {} vs {num}",
+                d[k]
+            );
+        }
     }
 
     #[test]

@@ -1,148 +1,70 @@
-//! Adam with exportable state (for exact checkpoint resume).
+//! Optimiser glue: [`eatc_tensor::Adam`] with the NaN guard and the
+//! checkpoint layout of [`crate::checkpoint`], and Adam on one scalar
+//! (`log α`).
 //!
-//! `eatc_tensor::Adam` keeps its moments private, so a checkpoint could not
-//! restore them. This is the same update — PyTorch's `_single_tensor_adam`
-//! in the same operation order as `eatc-tensor`'s kernel — over the public
-//! [`ParamStore`] API, with its state saved and loaded, and a fused
-//! finiteness check of the updated parameters (the NaN guard costs one add
-//! per scalar).
+//! The learners use `eatc_tensor::Adam` directly; this module only adds the
+//! parameter *name* to its fused finiteness check ([`adam_step`]) and keeps
+//! the moments in `optim.safetensors` as `"{prefix}.m.{param}"`,
+//! `"{prefix}.v.{param}"` with the step counts in `meta.json` (the layout
+//! checkpoints have always had, so old checkpoints still load).
 
 use crate::checkpoint::Arrays;
 use crate::RlError;
-use eatc_tensor::{AdamConfig, ParamStore};
+use eatc_tensor::{Adam, AdamConfig, ParamStore};
 
-/// Run `f` compiled for the best SIMD level detected at run time (pulp's
-/// dispatch, as faer and `eatc-tensor` do), so the plain loop inside
-/// auto-vectorises for AVX2/AVX-512.
-#[inline(always)]
-fn simd<R>(f: impl FnOnce() -> R) -> R {
-    faer::traits::pulp::Arch::new().dispatch(f)
+/// One Adam update of every parameter of `store` with a present gradient;
+/// returns the name of the first parameter that became non-finite.
+pub fn adam_step(opt: &mut Adam, store: &mut ParamStore) -> Option<String> {
+    opt.step_checked(store).map(|id| store.name(id).to_string())
 }
 
-/// Adam over every parameter of one store.
-#[derive(Debug, Clone)]
-pub struct AdamState {
-    config: AdamConfig,
-    m: Vec<Vec<f32>>,
-    v: Vec<Vec<f32>>,
-    steps: Vec<u64>,
-    scratch: Vec<f32>,
-}
-
-impl AdamState {
-    /// Zero moments for `store`'s parameters.
-    pub fn new(store: &ParamStore, config: AdamConfig) -> Self {
-        let m: Vec<Vec<f32>> = store
-            .ids()
-            .map(|id| vec![0.0; store.value(id).len()])
-            .collect();
-        AdamState {
-            config,
-            v: m.clone(),
-            steps: vec![0; m.len()],
-            m,
-            scratch: Vec::new(),
-        }
-    }
-
-    /// Per-parameter step counts.
-    pub fn steps(&self) -> &[u64] {
-        &self.steps
-    }
-
-    /// One update of every parameter with a present gradient. Returns the
-    /// name of the first parameter that became non-finite, if any.
-    pub fn step(&mut self, store: &mut ParamStore) -> Option<String> {
-        let c = self.config;
-        let ids: Vec<_> = store.ids().collect();
-        assert_eq!(ids.len(), self.m.len(), "AdamState::step: store changed");
-        let mut bad = None;
-        for (k, id) in ids.into_iter().enumerate() {
-            if !store.has_grad(id) {
-                continue;
-            }
-            self.scratch.clear();
-            self.scratch.extend_from_slice(store.grad(id));
-            self.steps[k] += 1;
-            let t = self.steps[k] as i32;
-            let bc1 = 1.0 - f64::from(c.beta1).powi(t);
-            let bc2 = 1.0 - f64::from(c.beta2).powi(t);
-            let step_size = (f64::from(c.lr) / bc1) as f32;
-            let bc2_sqrt = bc2.sqrt() as f32;
-            let (ob1, ob2) = (1.0 - c.beta1, 1.0 - c.beta2);
-            let (b2, eps) = (c.beta2, c.eps);
-            let p = store.value_mut(id);
-            let (m, v, g) = (&mut self.m[k], &mut self.v[k], &self.scratch);
-            let finite = simd(|| {
-                let mut ok = true;
-                for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
-                    *m += ob1 * (g - *m);
-                    *v = *v * b2 + ob2 * (g * g);
-                    let denom = v.sqrt() / bc2_sqrt + eps;
-                    *p += -step_size * (*m / denom);
-                    ok &= p.is_finite();
-                }
-                ok
-            });
-            if !finite && bad.is_none() {
-                bad = Some(store.name(id).to_string());
-            }
-        }
-        bad
-    }
-
-    /// The moments as named arrays `"{prefix}.m.{param}"`, `"{prefix}.v.{param}"`.
-    pub(crate) fn export<'a>(
-        &'a self,
-        store: &ParamStore,
-        prefix: &str,
-        out: &mut Vec<(String, Vec<usize>, &'a [f32])>,
-    ) {
-        for (k, id) in store.ids().enumerate() {
-            let n = self.m[k].len();
-            out.push((
-                format!("{prefix}.m.{}", store.name(id)),
-                vec![n],
-                &self.m[k],
-            ));
-            out.push((
-                format!("{prefix}.v.{}", store.name(id)),
-                vec![n],
-                &self.v[k],
-            ));
-        }
-    }
-
-    /// Restore moments (from `arrays`) and step counts.
-    pub(crate) fn import(
-        &mut self,
-        store: &ParamStore,
-        prefix: &str,
-        arrays: &mut Arrays,
-        steps: &[u64],
-        meta: &std::path::Path,
-    ) -> Result<(), RlError> {
-        if steps.len() != self.steps.len() {
-            return Err(RlError::ckpt(
-                meta,
-                format!(
-                    "`{prefix}` has {} step counts, expected {}",
-                    steps.len(),
-                    self.steps.len()
-                ),
-            ));
-        }
-        for (k, id) in store.ids().enumerate() {
-            let n = self.m[k].len();
-            self.m[k] = arrays.take(&format!("{prefix}.m.{}", store.name(id)), &[n])?;
-            self.v[k] = arrays.take(&format!("{prefix}.v.{}", store.name(id)), &[n])?;
-        }
-        self.steps.copy_from_slice(steps);
-        Ok(())
+/// The moments of `opt` as named arrays `"{prefix}.m.{param}"`,
+/// `"{prefix}.v.{param}"`.
+pub(crate) fn export_adam<'a>(
+    opt: &'a Adam,
+    store: &ParamStore,
+    prefix: &str,
+    out: &mut Vec<(String, Vec<usize>, &'a [f32])>,
+) {
+    for (k, id) in store.ids().enumerate() {
+        let (m, v) = opt.moments(k);
+        out.push((format!("{prefix}.m.{}", store.name(id)), vec![m.len()], m));
+        out.push((format!("{prefix}.v.{}", store.name(id)), vec![v.len()], v));
     }
 }
 
-/// Adam on one scalar (`log α`), same formulas.
+/// Restore the moments of `opt` (from `arrays`) and its step counts (from
+/// `meta`).
+pub(crate) fn import_adam(
+    opt: &mut Adam,
+    store: &ParamStore,
+    prefix: &str,
+    arrays: &mut Arrays,
+    steps: &[u64],
+    meta: &std::path::Path,
+) -> Result<(), RlError> {
+    if steps.len() != opt.steps().len() {
+        return Err(RlError::ckpt(
+            meta,
+            format!(
+                "`{prefix}` has {} step counts, expected {}",
+                steps.len(),
+                opt.steps().len()
+            ),
+        ));
+    }
+    let mut moments = Vec::with_capacity(steps.len());
+    for (k, id) in store.ids().enumerate() {
+        let n = opt.moments(k).0.len();
+        let m = arrays.take(&format!("{prefix}.m.{}", store.name(id)), &[n])?;
+        let v = arrays.take(&format!("{prefix}.v.{}", store.name(id)), &[n])?;
+        moments.push((m, v));
+    }
+    opt.set_state(moments, steps.to_vec())
+        .map_err(|e| RlError::ckpt(meta, format!("`{prefix}`: {e}")))
+}
+
+/// Adam on one scalar (`log α`), with `eatc_tensor::Adam`'s formulas.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ScalarAdam {
     /// First moment.
@@ -172,30 +94,11 @@ impl ScalarAdam {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use eatc_tensor::{Adam, SaveLayout};
+    use eatc_tensor::SaveLayout;
 
     #[test]
-    fn matches_eatc_tensor_adam_bit_for_bit() {
-        let mut a = ParamStore::new();
-        let id = a.add(
-            "w",
-            2,
-            3,
-            SaveLayout::AsIs,
-            &[0.1, -0.2, 0.3, 0.4, -0.5, 0.6],
-        );
-        let mut b = a.clone();
+    fn scalar_adam_matches_eatc_tensor_adam_bit_for_bit() {
         let cfg = AdamConfig::with_lr(1e-2);
-        let mut ours = AdamState::new(&a, cfg);
-        let mut theirs = Adam::new(&b, cfg);
-        for step in 0..5 {
-            let g: Vec<f32> = (0..6).map(|i| ((i + step) as f32 * 0.7).sin()).collect();
-            a.grad_mut(id).copy_from_slice(&g);
-            b.grad_mut(id).copy_from_slice(&g);
-            assert!(ours.step(&mut a).is_none());
-            theirs.step(&mut b);
-            assert_eq!(a.value(id), b.value(id));
-        }
         let mut s = ScalarAdam::default();
         let mut x = 0.0f32;
         let mut store = ParamStore::new();
@@ -204,7 +107,7 @@ mod tests {
         for g in [0.3f32, -1.0, 2.0] {
             s.step(&mut x, g, &cfg);
             store.grad_mut(sid)[0] = g;
-            adam.step(&mut store);
+            assert!(adam_step(&mut adam, &mut store).is_none());
             assert_eq!(x, store.value(sid)[0]);
         }
     }
@@ -214,8 +117,40 @@ mod tests {
         let mut a = ParamStore::new();
         a.add("ok", 1, 2, SaveLayout::AsIs, &[0.0, 0.0]);
         let bad = a.add("bad", 1, 2, SaveLayout::AsIs, &[0.0, f32::INFINITY]);
-        let mut ours = AdamState::new(&a, AdamConfig::default());
+        let mut opt = Adam::new(&a, AdamConfig::default());
         a.grad_mut(bad).copy_from_slice(&[1.0, 1.0]);
-        assert_eq!(ours.step(&mut a).as_deref(), Some("bad"));
+        assert_eq!(adam_step(&mut opt, &mut a).as_deref(), Some("bad"));
+    }
+
+    #[test]
+    fn moments_round_trip_through_the_checkpoint_arrays() {
+        let dir = std::env::temp_dir().join(format!("eatc-rl-optim-{}", std::process::id()));
+        crate::checkpoint::create_dir(&dir).unwrap();
+        let mut store = ParamStore::new();
+        let w = store.add("w", 2, 2, SaveLayout::AsIs, &[0.1, -0.2, 0.3, 0.4]);
+        store.add("unused", 1, 1, SaveLayout::Vector, &[1.0]);
+        let mut opt = Adam::new(&store, AdamConfig::with_lr(1e-2));
+        for k in 0..3 {
+            store.zero_grad();
+            store.grad_mut(w).fill(0.5 - k as f32);
+            adam_step(&mut opt, &mut store);
+        }
+        let mut arrays = Vec::new();
+        export_adam(&opt, &store, "opt", &mut arrays);
+        let path = dir.join("optim.safetensors");
+        crate::checkpoint::save_arrays(&path, &arrays).unwrap();
+        let mut back = Adam::new(&store, AdamConfig::with_lr(1e-2));
+        let mut loaded = Arrays::load(&path).unwrap();
+        import_adam(&mut back, &store, "opt", &mut loaded, opt.steps(), &path).unwrap();
+        loaded.finish().unwrap();
+        assert_eq!(back.steps(), &[3, 0]);
+        assert_eq!(back.moments(0), opt.moments(0));
+        // A wrong number of step counts names the optimiser.
+        let mut loaded = Arrays::load(&path).unwrap();
+        let e = import_adam(&mut back, &store, "opt", &mut loaded, &[1], &path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`opt` has 1 step counts"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -16,24 +16,31 @@
 //! 6. `Q̄_i ← (1 − τ) Q̄_i + τ Q_i` every `target_update_interval` updates.
 //!
 //! Because nothing waits on another loss's optimiser step, the work runs as
-//! three parallel phases on two threads (the two actor passes; the two
-//! target/critic forward passes; the two critic backward passes and steps),
-//! then the actor's backward pass. Each network's GEMMs stay
-//! single-threaded, so results are identical for every thread count.
+//! four parallel phases on two threads: the actor on `s'` beside the actor
+//! on the two halves of `s`; the two target/critic forward passes; the two
+//! `∂Q_i/∂ã` passes; then four tasks — the two critic steps (each with its
+//! target's Polyak update) and the actor's backward pass on the two halves.
+//! Each network's GEMMs stay single-threaded, so results are identical for
+//! every thread count.
+//!
+//! Speed (see `docs/baselines/perf-notes.md`): frozen layers read their
+//! weights in place and compute no weight gradient; the tanh-Gaussian head
+//! (`ã`, `log π` and their gradients) is one fused kernel off the tape
+//! ([`crate::math::squash_forward`]).
 //!
 //! `done` is the *terminal* flag: truncated transitions bootstrap (see
 //! [`crate::replay`]).
 
-use crate::checkpoint::{self, Arrays, ReplayCursor, ReplaySave};
-use crate::common::{guard, guard_param, join, make_pool, tensor_err, ActMode};
+use crate::checkpoint::{self, ReplayCursor, ReplaySave};
+use crate::common::{guard, guard_param, join, make_pool, ActMode};
 use crate::config::{EntropyCoef, SacConfig};
-use crate::math::{fill_standard_normal, sac_targets};
+use crate::math::{fill_standard_normal, sac_targets, squash_backward, squash_forward};
 use crate::nets::{linear_row, mlp_infer, relu_mlp};
-use crate::optim::{AdamState, ScalarAdam};
+use crate::optim::{adam_step, ScalarAdam};
 use crate::replay::{Batch, ReplayBuffer, Transition};
 use crate::RlError;
 use eatc_core::{Rng, Space};
-use eatc_tensor::{Activation, AdamConfig, Graph, Linear, Mlp, ParamStore, Threads, Var};
+use eatc_tensor::{Activation, Adam, AdamConfig, Graph, Linear, Mlp, ParamStore, Threads, Var};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -99,48 +106,39 @@ impl Actor {
         }
     }
 
-    /// Record `ã = tanh(μ + σ ε)` and `log π(ã)` (`[B, A]`, `[B, 1]`).
-    fn sample(&self, g: &mut Graph, obs: Var, eps: &[f32], frozen: bool) -> (Var, Var) {
-        self.sample_with(&self.store, g, obs, eps, frozen)
-    }
-
-    /// [`Actor::sample`] with the parameters read from `s` (the actor's
-    /// store or its shadow copy, which has the same ids).
-    fn sample_with(
-        &self,
-        s: &ParamStore,
-        g: &mut Graph,
-        obs: Var,
-        eps: &[f32],
-        frozen: bool,
-    ) -> (Var, Var) {
-        let (h, mu, ls) = if frozen {
+    /// Record the two heads `[μ | log σ]` (`[B, 2A]`, log σ not yet
+    /// clamped) on `g`, the parameters read from `s` (the actor's store or
+    /// its shadow copy, which has the same ids); the squashed sample and its
+    /// log-prob are computed from them by [`squash_forward`], off the tape.
+    fn heads_with(&self, s: &ParamStore, g: &mut Graph, obs: Var, frozen: bool) -> Var {
+        let (mu, ls) = if frozen {
             let h = self.trunk.forward_frozen(g, s, obs);
             (
-                h,
                 self.mu.forward_frozen(g, s, h, Activation::Identity),
                 self.log_std.forward_frozen(g, s, h, Activation::Identity),
             )
         } else {
             let h = self.trunk.forward(g, s, obs);
             (
-                h,
                 self.mu.forward(g, s, h, Activation::Identity),
                 self.log_std.forward(g, s, h, Activation::Identity),
             )
         };
-        let _ = h;
-        let ls = g.clamp(ls, self.log_std_min, self.log_std_max);
-        let rows = g.shape(obs).0;
-        let std = g.exp(ls);
-        let e = g.constant(eps, rows, self.act_dim);
-        let noise = g.mul(std, e);
-        let u = g.add(mu, noise);
-        let a = g.tanh(u);
-        let lp = g.gaussian_log_prob(u, mu, ls);
-        let corr = g.tanh_log_det_jacobian(u);
-        let logp = g.sub(lp, corr);
-        (a, logp)
+        g.concat(mu, ls)
+    }
+
+    /// `ã = tanh(μ + σ ε)` and `log π(ã)` (`[B, A]`, `[B]`) from the heads'
+    /// values.
+    fn squash(&self, heads: &[f32], eps: &[f32], a: &mut [f32], logp: &mut [f32]) {
+        squash_forward(
+            heads,
+            eps,
+            self.act_dim,
+            self.log_std_min,
+            self.log_std_max,
+            a,
+            logp,
+        );
     }
 
     #[cfg(test)]
@@ -249,8 +247,8 @@ pub struct Sac {
     actor: Actor,
     critics: [Critic; 2],
     targets: [Critic; 2],
-    actor_opt: AdamState,
-    critic_opts: [AdamState; 2],
+    actor_opt: Adam,
+    critic_opts: [Adam; 2],
     adam: AdamConfig,
     log_alpha: f32,
     alpha_opt: ScalarAdam,
@@ -271,6 +269,8 @@ pub struct Sac {
     logp_next: Vec<f32>,
     y: Vec<f32>,
     grad_a: Vec<f32>,
+    /// The seed `∂L/∂[μ | log σ]` of the actor's backward pass.
+    seed_pi: Vec<f32>,
     act_scratch: ActScratch,
     act_eps: Vec<f32>,
     env_steps: u64,
@@ -326,8 +326,8 @@ impl Sac {
             net: critics[i].net.clone(),
         });
         let adam = AdamConfig::with_lr(config.lr);
-        let actor_opt = AdamState::new(&actor.store, adam);
-        let critic_opts = [0, 1].map(|i| AdamState::new(&critics[i].store, adam));
+        let actor_opt = Adam::new(&actor.store, adam);
+        let critic_opts = [0, 1].map(|i| Adam::new(&critics[i].store, adam));
         let log_alpha = match config.entropy_coef {
             EntropyCoef::Auto { initial } | EntropyCoef::Fixed(initial) => initial.ln(),
         };
@@ -365,6 +365,7 @@ impl Sac {
             logp_next: vec![0.0; b],
             y: vec![0.0; b],
             grad_a: vec![0.0; b * act_dim],
+            seed_pi: vec![0.0; b * 2 * act_dim],
             act_scratch: ActScratch::default(),
             act_eps: vec![0.0; act_dim],
             env_steps: 0,
@@ -570,37 +571,38 @@ impl Sac {
             logp_next,
             y,
             grad_a,
+            seed_pi,
             ..
         } = self;
+        let actor_view = (actor.log_std_min, actor.log_std_max);
 
         // Phase 1: the actor on s' (frozen) and on the two halves of s
         // (recorded for backward; the second half reads the shadow copy).
         let h = b / 2;
         shadow.copy_from(&actor.store);
         let [ga0, ga1] = g_actor;
-        let (_, ((ap0, lp0), (ap1, lp1))) = join(
+        let (a_pi0, a_pi1) = a_pi.split_at_mut(h * ad);
+        let (lp_pi0, lp_pi1) = logp_pi.split_at_mut(h);
+        let (_, (hd0, hd1)) = join(
             par,
             || {
                 g_next.clear();
                 let o = g_next.constant(&batch.next_obs, b, od);
-                let (a, lp) = actor.sample(g_next, o, eps_next, true);
-                a_next.copy_from_slice(g_next.value(a));
-                logp_next.copy_from_slice(g_next.value(lp));
+                let heads = actor.heads_with(&actor.store, g_next, o, true);
+                actor.squash(g_next.value(heads), eps_next, a_next, logp_next);
             },
             || {
                 ga0.clear();
                 let o = ga0.constant(&batch.obs[..h * od], h, od);
-                let first = actor.sample_with(&actor.store, ga0, o, &eps_cur[..h * ad], false);
+                let first = actor.heads_with(&actor.store, ga0, o, false);
+                actor.squash(ga0.value(first), &eps_cur[..h * ad], a_pi0, lp_pi0);
                 ga1.clear();
                 let o = ga1.constant(&batch.obs[h * od..], b - h, od);
-                let second = actor.sample_with(shadow, ga1, o, &eps_cur[h * ad..], false);
+                let second = actor.heads_with(shadow, ga1, o, false);
+                actor.squash(ga1.value(second), &eps_cur[h * ad..], a_pi1, lp_pi1);
                 (first, second)
             },
         );
-        a_pi[..h * ad].copy_from_slice(ga0.value(ap0));
-        a_pi[h * ad..].copy_from_slice(ga1.value(ap1));
-        logp_pi[..h].copy_from_slice(ga0.value(lp0));
-        logp_pi[h..].copy_from_slice(ga1.value(lp1));
 
         // Phase 2: target critics on (s', ã') and critics on (s, ã).
         let a_pi_values = &*a_pi;
@@ -652,18 +654,36 @@ impl Sac {
         let actor_loss = alpha * logp_mean - min_q_pi_sum / b as f32;
         guard(LEARNER, "actor loss", actor_loss, step)?;
 
-        // Phase 3: dQ_i/dã and the critic steps.
+        // Phase 3: dQ_i/dã (the input gradient only: the critic's layers are
+        // frozen in that pass).
+        let dq_da = |lane: &mut CriticLane, critic: &mut Critic, qpi: Var, av: Var| {
+            lane.g_eval
+                .backward_with_seed(qpi, &lane.seed, &mut critic.store);
+            lane.d_action.clear();
+            match lane.g_eval.grad(av) {
+                Some(d) => lane.d_action.extend_from_slice(d),
+                None => lane.d_action.resize(b * ad, 0.0),
+            }
+        };
+        join(
+            par,
+            || dq_da(lane0, c0, qpi0, av0),
+            || dq_da(lane1, c1, qpi1, av1),
+        );
+        for k in 0..b * ad {
+            grad_a[k] = lane0.d_action[k] + lane1.d_action[k];
+        }
+
+        // Phase 4: the critic steps (each followed by its target's Polyak
+        // update when due) and the actor's backward pass through ã and
+        // log π on the two halves: four independent tasks on two threads.
         let [o0, o1] = critic_opts;
+        let [t0, t1] = targets;
         let y = &*y;
+        let polyak =
+            (step % self.config.target_update_interval as u64 == 0).then_some(self.config.tau);
         let train =
-            |lane: &mut CriticLane, critic: &mut Critic, opt: &mut AdamState, qpi: Var, av: Var| {
-                lane.g_eval
-                    .backward_with_seed(qpi, &lane.seed, &mut critic.store);
-                lane.d_action.clear();
-                match lane.g_eval.grad(av) {
-                    Some(d) => lane.d_action.extend_from_slice(d),
-                    None => lane.d_action.resize(b * ad, 0.0),
-                }
+            |lane: &mut CriticLane, critic: &mut Critic, opt: &mut Adam, target: &mut Critic| {
                 let g = &mut lane.g_train;
                 g.clear();
                 let o = g.constant(&batch.obs, b, od);
@@ -680,45 +700,60 @@ impl Sac {
                 }
                 critic.store.zero_grad();
                 g.backward(loss, &mut critic.store);
-                let bad = opt.step(&mut critic.store);
+                let bad = adam_step(opt, &mut critic.store);
+                if let (None, Some(tau)) = (&bad, polyak) {
+                    target.store.polyak_update(&critic.store, tau);
+                }
                 (lv, q_mean, bad)
             };
-        let ((l0, qm0, bad0), (l1, _, bad1)) = join(
+        let (grad_a, a_pi, seed_pi) = (&*grad_a, &*a_pi, &mut *seed_pi);
+        seed_pi.resize(b * 2 * ad, 0.0);
+        let (seed0, seed1) = seed_pi.split_at_mut(h * 2 * ad);
+        let gl = alpha / b as f32;
+        let (ls_lo, ls_hi) = actor_view;
+        let backward = |g: &mut Graph,
+                        store: &mut ParamStore,
+                        heads: Var,
+                        seed: &mut [f32],
+                        rows: std::ops::Range<usize>| {
+            let k = rows.start * ad..rows.end * ad;
+            squash_backward(
+                g.value(heads),
+                &eps_cur[k.clone()],
+                &a_pi[k.clone()],
+                &grad_a[k],
+                gl,
+                ad,
+                ls_lo,
+                ls_hi,
+                seed,
+            );
+            store.zero_grad();
+            g.backward_with_seed(heads, seed, store);
+        };
+        let main = &mut actor.store;
+        let (((l0, qm0, bad0), ()), ((l1, _, bad1), ())) = join(
             par,
-            || train(lane0, c0, o0, qpi0, av0),
-            || train(lane1, c1, o1, qpi1, av1),
+            || {
+                join(
+                    par,
+                    || train(lane0, c0, o0, t0),
+                    || backward(ga0, main, hd0, seed0, 0..h),
+                )
+            },
+            || {
+                join(
+                    par,
+                    || train(lane1, c1, o1, t1),
+                    || backward(ga1, shadow, hd1, seed1, h..b),
+                )
+            },
         );
         guard(LEARNER, "critic loss", l0, step)?;
         guard(LEARNER, "critic loss", l1, step)?;
         guard_param(LEARNER, bad0.or(bad1), step)?;
 
-        // Phase 4: the actor's backward pass through ã and log π, the two
-        // halves side by side; the shadow's gradients are then added in.
-        for k in 0..b * ad {
-            grad_a[k] = lane0.d_action[k] + lane1.d_action[k];
-        }
-        let grad_a = &*grad_a;
-        let backward = |g: &mut Graph,
-                        store: &mut ParamStore,
-                        a: Var,
-                        lp: Var,
-                        rows: std::ops::Range<usize>| {
-            let n = rows.len();
-            let ga = g.constant(&grad_a[rows.start * ad..rows.end * ad], n, ad);
-            let prod = g.mul(a, ga);
-            let s = g.sum_all(prod);
-            let ls = g.sum_all(lp);
-            let ls = g.mul_scalar(ls, alpha / b as f32);
-            let surrogate = g.add(ls, s);
-            store.zero_grad();
-            g.backward(surrogate, store);
-        };
-        let main = &mut actor.store;
-        join(
-            par,
-            || backward(ga0, main, ap0, lp0, 0..h),
-            || backward(ga1, shadow, ap1, lp1, h..b),
-        );
+        // The shadow's gradients are added in, then the actor steps.
         for id in shadow.ids() {
             if shadow.has_grad(id) {
                 let src = shadow.grad(id);
@@ -727,7 +762,7 @@ impl Sac {
                 }
             }
         }
-        let bad = self.actor_opt.step(&mut self.actor.store);
+        let bad = adam_step(&mut self.actor_opt, &mut self.actor.store);
         guard_param(LEARNER, bad, step)?;
 
         // α.
@@ -740,16 +775,8 @@ impl Sac {
             guard(LEARNER, "log alpha", self.log_alpha, step)?;
         }
 
-        // Targets.
+        // (The targets were updated in phase 4.)
         self.updates = step;
-        if step % self.config.target_update_interval as u64 == 0 {
-            let tau = self.config.tau;
-            for i in 0..2 {
-                self.targets[i]
-                    .store
-                    .polyak_update(&self.critics[i].store, tau);
-            }
-        }
         Ok(SacStats {
             critic_loss: 0.5 * (l0 + l1),
             actor_loss,
@@ -770,26 +797,14 @@ impl Sac {
         rng: &Rng,
         replay: ReplaySave,
     ) -> Result<(), RlError> {
-        let dir = dir.as_ref();
-        checkpoint::create_dir(dir)?;
-        for (name, store) in self.named_stores() {
-            let p = dir.join(format!("{name}.safetensors"));
-            store.save(&p).map_err(|e| tensor_err(&p, e))?;
-        }
-        let mut arrays = Vec::new();
-        self.actor_opt
-            .export(&self.actor.store, "actor", &mut arrays);
-        for i in 0..2 {
-            self.critic_opts[i].export(&self.critics[i].store, &format!("critic{i}"), &mut arrays);
-        }
-        checkpoint::save_arrays(&dir.join("optim.safetensors"), &arrays)?;
-        let replay = match replay {
-            ReplaySave::Include => Some(checkpoint::save_replay(
-                &dir.join("replay.safetensors"),
-                &self.replay,
-            )?),
-            ReplaySave::Skip => None,
-        };
+        let [c0, c1] = &self.critic_opts;
+        let replay = checkpoint::save_actor_critic(
+            dir.as_ref(),
+            self.stores(),
+            [&self.actor_opt, c0, c1],
+            &self.replay,
+            replay,
+        )?;
         let meta = SacMeta {
             format: FORMAT.into(),
             version: VERSION,
@@ -810,17 +825,7 @@ impl Sac {
             rng: rng.clone(),
             replay,
         };
-        checkpoint::write_json(&dir.join("meta.json"), &meta)
-    }
-
-    fn named_stores(&self) -> [(&'static str, &ParamStore); 5] {
-        [
-            ("actor", &self.actor.store),
-            ("critic_qf0", &self.critics[0].store),
-            ("critic_qf1", &self.critics[1].store),
-            ("critic_target_qf0", &self.targets[0].store),
-            ("critic_target_qf1", &self.targets[1].store),
-        ]
+        checkpoint::write_json(&dir.as_ref().join("meta.json"), &meta)
     }
 
     /// Load a checkpoint written by [`Sac::save`]; returns the agent and the
@@ -851,41 +856,34 @@ impl Sac {
             &mut init,
         )
         .map_err(|e| RlError::ckpt(&meta_path, e.to_string()))?;
-        {
-            let names = [
-                "actor",
-                "critic_qf0",
-                "critic_qf1",
-                "critic_target_qf0",
-                "critic_target_qf1",
-            ];
-            for (name, store) in names.into_iter().zip(sac.stores_mut()) {
-                let p = dir.join(format!("{name}.safetensors"));
-                store.load(&p).map_err(|e| tensor_err(&p, e))?;
-            }
-        }
-        let opt_path = dir.join("optim.safetensors");
-        let mut arrays = Arrays::load(&opt_path)?;
-        sac.actor_opt.import(
-            &sac.actor.store,
-            "actor",
-            &mut arrays,
-            &meta.actor_adam_steps,
+        let Sac {
+            actor,
+            critics: [c0, c1],
+            targets: [t0, t1],
+            actor_opt,
+            critic_opts: [o0, o1],
+            replay,
+            ..
+        } = &mut sac;
+        checkpoint::load_actor_critic(
+            dir,
             &meta_path,
+            [
+                &mut actor.store,
+                &mut c0.store,
+                &mut c1.store,
+                &mut t0.store,
+                &mut t1.store,
+            ],
+            [actor_opt, o0, o1],
+            [
+                &meta.actor_adam_steps,
+                &meta.critic_adam_steps[0],
+                &meta.critic_adam_steps[1],
+            ],
+            meta.replay,
+            replay,
         )?;
-        for i in 0..2 {
-            sac.critic_opts[i].import(
-                &sac.critics[i].store,
-                &format!("critic{i}"),
-                &mut arrays,
-                &meta.critic_adam_steps[i],
-                &meta_path,
-            )?;
-        }
-        arrays.finish()?;
-        if let Some(cursor) = meta.replay {
-            checkpoint::load_replay(&dir.join("replay.safetensors"), cursor, &mut sac.replay)?;
-        }
         sac.env_steps = meta.env_steps;
         sac.updates = meta.updates;
         sac.log_alpha = meta.log_alpha;
@@ -915,7 +913,9 @@ mod tests {
         fill_standard_normal(&mut rng, &mut eps);
         let mut g = Graph::new(Threads::Single);
         let o = g.constant(&obs, rows, 4);
-        let (a, lp) = actor.sample(&mut g, o, &eps, false);
+        let heads = actor.heads_with(&actor.store, &mut g, o, false);
+        let (mut a, mut lp) = (vec![0.0; rows * 3], vec![0.0; rows]);
+        actor.squash(g.value(heads), &eps, &mut a, &mut lp);
         let mut s = InferScratch::default();
         for r in 0..rows {
             let x = &obs[r * 4..(r + 1) * 4];
@@ -932,14 +932,10 @@ mod tests {
             );
             let e = &eps[r * 3..(r + 1) * 3];
             let want = squashed_gaussian_log_prob(&mu, &ls, e);
-            assert!(
-                (g.value(lp)[r] - want).abs() < 1e-4,
-                "row {r}: {} vs {want}",
-                g.value(lp)[r]
-            );
+            assert!((lp[r] - want).abs() < 1e-4, "row {r}: {} vs {want}", lp[r]);
             for k in 0..3 {
                 let ak = (mu[k] + ls[k].exp() * e[k]).tanh();
-                assert!((g.value(a)[r * 3 + k] - ak).abs() < 1e-5);
+                assert!((a[r * 3 + k] - ak).abs() < 1e-5);
             }
         }
     }

@@ -203,6 +203,7 @@ impl Graph {
                     b,
                     act,
                     version,
+                    frozen,
                 } => {
                     assert_eq!(
                         store.version(),
@@ -214,7 +215,7 @@ impl Graph {
                     let nx = nodes[xi];
                     let (m, n) = (node.rows, node.cols);
                     // dz = g ⊙ act'(y) and the bias gradient in one pass.
-                    let dz: &[f32] = match (act, b) {
+                    let dz: &[f32] = match (act, b.filter(|_| !frozen)) {
                         (Activation::Identity, None) => &g,
                         (Activation::Identity, Some(b)) => {
                             let (dst, ow) = store.grad_sink(b);
@@ -234,7 +235,7 @@ impl Graph {
                         }
                     };
                     let (wr, wc) = store.shape(w);
-                    {
+                    if !frozen {
                         // dW = xᵀ · dz.
                         let (dst, ow) = store.grad_sink(w);
                         gemm(

@@ -81,13 +81,15 @@ pub(crate) enum Op {
         act: Activation,
     },
     /// `act(x · W + b)` reading `W`, `b` in place from the store whose
-    /// version was `version` when recorded.
+    /// version was `version` when recorded; with `frozen`, gradients reach
+    /// `x` only.
     LinearParam {
         x: Var,
         w: ParamId,
         b: Option<ParamId>,
         act: Activation,
         version: u64,
+        frozen: bool,
     },
     Unary {
         x: Var,
@@ -443,6 +445,34 @@ impl Graph {
         bias: Option<ParamId>,
         act: Activation,
     ) -> Var {
+        self.linear_param_impl(store, x, weight, bias, act, false)
+    }
+
+    /// [`linear_param`](Self::linear_param) with the parameters frozen:
+    /// the weights are read in place (nothing is copied onto the tape) and
+    /// gradients reach `x` only — the backward pass computes no weight or
+    /// bias gradient. If gradients flow through it, `store` (unchanged) must
+    /// be the store passed to backward.
+    pub fn linear_param_frozen(
+        &mut self,
+        store: &ParamStore,
+        x: Var,
+        weight: ParamId,
+        bias: Option<ParamId>,
+        act: Activation,
+    ) -> Var {
+        self.linear_param_impl(store, x, weight, bias, act, true)
+    }
+
+    fn linear_param_impl(
+        &mut self,
+        store: &ParamStore,
+        x: Var,
+        weight: ParamId,
+        bias: Option<ParamId>,
+        act: Activation,
+        frozen: bool,
+    ) -> Var {
         let nx = self.node(x);
         let (wr, wc) = store.shape(weight);
         assert_eq!(
@@ -470,8 +500,10 @@ impl Graph {
             b: bias,
             act,
             version: store.version(),
+            frozen,
         };
-        self.push(op, m, n, true, |g, out| {
+        let rg = !frozen || nx.requires_grad;
+        self.push(op, m, n, rg, |g, out| {
             let lhs = Operand::new(&g.values[xi], nx.rows, nx.cols, Transpose::No);
             let rhs = Operand::new(wv, wr, wc, Transpose::No);
             gemm(out, m, n, false, lhs, rhs, g.par);
@@ -1065,6 +1097,11 @@ pub(crate) fn bias_act_inplace(
     bias: Option<&[f32]>,
     act: Activation,
 ) {
+    crate::kernels::simd(|| bias_act_impl(out, cols, bias, act));
+}
+
+#[inline(always)]
+fn bias_act_impl(out: &mut [f32], cols: usize, bias: Option<&[f32]>, act: Activation) {
     match (bias, act) {
         (None, Activation::Identity) => {}
         (Some(b), Activation::Identity) => {

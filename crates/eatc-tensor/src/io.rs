@@ -170,7 +170,7 @@ impl ParamStore {
                 .collect();
             decoded.push(vals);
         }
-        self.version += 1;
+        self.version = crate::param::next_version();
         tracing::debug!(file, tensors = decoded.len(), "loaded parameters");
         for (p, vals) in self.params.iter_mut().zip(decoded) {
             let mut dst = std::mem::take(&mut p.value);

@@ -53,7 +53,8 @@
 //! - products: [`matmul`](Graph::matmul), [`matmul_t`](Graph::matmul_t)
 //!   (either side transposed), the fused layers [`linear`](Graph::linear)
 //!   and [`linear_param`](Graph::linear_param) (`act(x·W + b)`, weights read
-//!   in place from the store);
+//!   in place from the store), [`linear_param_frozen`](Graph::linear_param_frozen)
+//!   (the same, gradients to `x` only: no weight gradient is computed);
 //! - elementwise, broadcasting: `add`, `sub`, `mul`, `div`, `minimum`,
 //!   `maximum`, [`add_bias`](Graph::add_bias); with a scalar: `add_scalar`,
 //!   `mul_scalar`, `scalar_sub`; unary: `relu`, `tanh`, `exp`, `log`,

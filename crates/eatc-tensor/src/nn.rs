@@ -84,8 +84,11 @@ impl Linear {
         g.linear_param(store, x, self.weight, Some(self.bias), act)
     }
 
-    /// Like [`forward`](Self::forward) with the parameters frozen: gradients
-    /// reach `x` but not the store.
+    /// Like [`forward`](Self::forward) with the parameters frozen
+    /// ([`Graph::linear_param_frozen`]): the weights are read in place,
+    /// gradients reach `x` but not the store, and the backward pass computes
+    /// no weight gradient. If gradients flow through `x`, pass this `store`
+    /// (unchanged) to the backward pass.
     pub fn forward_frozen(
         &self,
         g: &mut Graph,
@@ -93,9 +96,7 @@ impl Linear {
         x: Var,
         act: Activation,
     ) -> Var {
-        let w = g.param_frozen(store, self.weight);
-        let b = g.param_frozen(store, self.bias);
-        g.linear(x, w, Some(b), act)
+        g.linear_param_frozen(store, x, self.weight, Some(self.bias), act)
     }
 }
 

@@ -106,18 +106,77 @@ impl Adam {
         self.steps.first().copied().unwrap_or(0)
     }
 
+    /// Per-parameter update counts, in the store's parameter order.
+    pub fn steps(&self) -> &[u64] {
+        &self.steps
+    }
+
+    /// The first and second moments of the parameter with index `index`.
+    ///
+    /// # Panics
+    /// If `index` is out of range.
+    pub fn moments(&self, index: usize) -> (&[f32], &[f32]) {
+        (&self.m[index], &self.v[index])
+    }
+
+    /// Replace the whole state: one `(m, v)` pair and one step count per
+    /// parameter. On error (wrong number of parameters or a moment of the
+    /// wrong length, named by index) nothing is changed.
+    pub fn set_state(
+        &mut self,
+        moments: Vec<(Vec<f32>, Vec<f32>)>,
+        steps: Vec<u64>,
+    ) -> Result<(), String> {
+        if moments.len() != self.m.len() || steps.len() != self.m.len() {
+            return Err(format!(
+                "{} moment pairs and {} step counts for {} parameters",
+                moments.len(),
+                steps.len(),
+                self.m.len()
+            ));
+        }
+        for (k, (m, v)) in moments.iter().enumerate() {
+            let n = self.m[k].len();
+            if m.len() != n || v.len() != n {
+                return Err(format!(
+                    "parameter {k}: moments of {} and {} values, expected {n}",
+                    m.len(),
+                    v.len()
+                ));
+            }
+        }
+        (self.m, self.v) = moments.into_iter().unzip();
+        self.steps = steps;
+        Ok(())
+    }
+
     /// One update of every parameter with a present gradient.
     ///
     /// # Panics
     /// If `store` does not have the parameter shapes this state was made for.
     pub fn step(&mut self, store: &mut ParamStore) {
+        self.step_impl(store);
+    }
+
+    /// [`step`](Self::step), also checking the updated parameters: returns
+    /// the first parameter that holds a NaN or an infinity after the update
+    /// (the check is fused into the update loop).
+    ///
+    /// # Panics
+    /// As [`step`](Self::step).
+    pub fn step_checked(&mut self, store: &mut ParamStore) -> Option<crate::ParamId> {
+        self.step_impl(store).map(|k| crate::ParamId(k as u32))
+    }
+
+    fn step_impl(&mut self, store: &mut ParamStore) -> Option<usize> {
         assert_eq!(
             store.params.len(),
             self.m.len(),
             "Adam::step: store has another number of parameters"
         );
         let c = self.config;
-        store.version += 1;
+        let mut bad = None;
+        store.version = crate::param::next_version();
         for (k, p) in store.params.iter_mut().enumerate() {
             if p.grad_stale {
                 continue;
@@ -139,7 +198,7 @@ impl Adam {
                 WeightDecay::L2(w) => (w, 1.0),
                 WeightDecay::Decoupled(w) => (0.0, 1.0 - c.lr * w),
             };
-            adam_kernel(
+            let finite = adam_kernel(
                 &mut p.value,
                 &p.grad,
                 &mut self.m[k],
@@ -152,7 +211,11 @@ impl Adam {
                 l2,
                 decay,
             );
+            if !finite && bad.is_none() {
+                bad = Some(k);
+            }
         }
+        bad
     }
 }
 
@@ -169,14 +232,16 @@ fn adam_kernel(
     bc2_sqrt: f32,
     l2: f32,
     decay: f32,
-) {
+) -> bool {
     // The same operations, in the same order, as PyTorch's
     // `_single_tensor_adam`: `m.lerp_(g, 1 − β1)`, `v.mul_(β2).addcmul_(g, g,
     // 1 − β2)`, `denom = √v / √c2 + eps`, `p.addcdiv_(m, denom, −lr / c1)`.
     let (ob1, ob2) = (1.0 - b1, 1.0 - b2);
     // Compiled for the best instruction set available at run time (AVX-512
     // here): the loop auto-vectorises, sqrt and division included.
+    // The finiteness flag costs one compare per element.
     crate::kernels::simd(|| {
+        let mut ok = true;
         for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
             let g = g + l2 * *p;
             *p *= decay;
@@ -184,8 +249,10 @@ fn adam_kernel(
             *v = *v * b2 + ob2 * (g * g);
             let denom = v.sqrt() / bc2_sqrt + eps;
             *p += -step_size * (*m / denom);
+            ok &= p.is_finite();
         }
-    });
+        ok
+    })
 }
 
 // ------------------------------------------------------------------------

@@ -1,8 +1,20 @@
 //! Named parameters with gradient buffers.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use rand::Rng as _;
 
 use crate::Rng;
+
+/// The source of [`ParamStore::version`] values: one counter for all stores,
+/// so two stores share a version only if one is an unchanged copy of the
+/// other (same names, shapes and values).
+static VERSIONS: AtomicU64 = AtomicU64::new(1);
+
+/// A fresh, never used version number.
+pub(crate) fn next_version() -> u64 {
+    VERSIONS.fetch_add(1, Ordering::Relaxed)
+}
 
 /// A handle to one parameter of a [`ParamStore`] (its index in insertion
 /// order).
@@ -107,6 +119,7 @@ impl ParamStore {
         if self.zeros.len() < n {
             self.zeros.resize(n, 0.0);
         }
+        self.version = next_version();
         self.params.push(Param {
             name,
             rows,
@@ -211,14 +224,16 @@ impl ParamStore {
 
     /// Mutable access to the parameter's values.
     pub fn value_mut(&mut self, id: ParamId) -> &mut [f32] {
-        self.version += 1;
+        self.version = next_version();
         &mut self.p_mut(id).value
     }
 
     /// A counter bumped by every change of parameter values (optimiser
     /// steps, [`value_mut`](Self::value_mut), Polyak updates, copies,
-    /// loads). A backward pass checks that the values it reads in place are
-    /// the ones its forward pass used.
+    /// loads), drawn from one process-wide counter: two stores have the same
+    /// version only if one is an unchanged copy of the other. A backward pass
+    /// checks that the values it reads in place are the ones its forward pass
+    /// used.
     pub fn version(&self) -> u64 {
         self.version
     }
@@ -321,13 +336,15 @@ impl ParamStore {
     /// If the stores do not hold the same names and shapes in the same order.
     pub fn polyak_update(&mut self, source: &ParamStore, tau: f32) {
         self.assert_same_layout(source, "polyak_update");
-        self.version += 1;
+        self.version = next_version();
         let keep = 1.0 - tau;
-        for (t, s) in self.params.iter_mut().zip(&source.params) {
-            for (tv, sv) in t.value.iter_mut().zip(&s.value) {
-                *tv = keep * *tv + tau * *sv;
+        crate::kernels::simd(|| {
+            for (t, s) in self.params.iter_mut().zip(&source.params) {
+                for (tv, sv) in t.value.iter_mut().zip(&s.value) {
+                    *tv = keep * *tv + tau * *sv;
+                }
             }
-        }
+        });
     }
 
     /// Copy all parameter values from `source` (hard target update).
@@ -336,7 +353,7 @@ impl ParamStore {
     /// If the stores do not hold the same names and shapes in the same order.
     pub fn copy_from(&mut self, source: &ParamStore) {
         self.assert_same_layout(source, "copy_from");
-        self.version += 1;
+        self.version = next_version();
         for (t, s) in self.params.iter_mut().zip(&source.params) {
             t.value.copy_from_slice(&s.value);
         }

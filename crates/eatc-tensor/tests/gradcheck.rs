@@ -491,9 +491,50 @@ fn frozen_parameters_pass_gradients_to_inputs_only() {
     g.backward(l, &mut store);
     assert!(g.grad(x).is_some());
     assert!(store.ids().all(|id| !store.has_grad(id)));
-    // The frozen forward equals the trainable one.
+    // The frozen forward equals the trainable one, and so does the input
+    // gradient (the weights are read in place in both).
+    let dx_frozen = g.grad(x).unwrap().to_vec();
+    g.clear();
+    let x = g.variable(&[0.3, -0.2, 0.1, 0.9], 2, 2);
     let y = net.forward(&mut g, &store, x);
-    assert_eq!(g.value(q), g.value(y));
+    let l = g.sum_all(y);
+    store.zero_grad();
+    g.backward(l, &mut store);
+    assert_eq!(g.grad(x).unwrap(), dx_frozen.as_slice());
+    let mut g2 = Graph::new(Threads::Single);
+    let x2 = g2.constant(&[0.3, -0.2, 0.1, 0.9], 2, 2);
+    let q2 = net.forward_frozen(&mut g2, &store, x2);
+    assert_eq!(g.value(y), g2.value(q2));
+}
+
+#[test]
+#[should_panic(expected = "changed since the forward pass")]
+fn frozen_layers_reject_another_store_in_backward() {
+    let mut rng = rng();
+    let mut store = ParamStore::new();
+    let net = Mlp::with_activations(
+        &mut store,
+        "q",
+        &[2, 3, 1],
+        Activation::Relu,
+        Activation::Identity,
+        &mut rng,
+    );
+    // Same names and shapes, other values: reading it would be wrong.
+    let mut other = ParamStore::new();
+    Mlp::with_activations(
+        &mut other,
+        "q",
+        &[2, 3, 1],
+        Activation::Relu,
+        Activation::Identity,
+        &mut rng,
+    );
+    let mut g = Graph::new(Threads::Single);
+    let x = g.variable(&[0.3, -0.2], 1, 2);
+    let q = net.forward_frozen(&mut g, &store, x);
+    let l = g.sum_all(q);
+    g.backward(l, &mut other);
 }
 
 #[test]
