@@ -1,5 +1,27 @@
 //! # eatc-baselines
 //!
+//! ```
+//! use eatc_baselines::alp_gmm::{AlpGmm, AlpGmmConfig};
+//! use eatc_core::testing::{CountingGenerator, GreedyAgent, MidpointPlanner, PointEnv};
+//! use eatc_core::trainer::{Method, Trainer, TrainerConfig};
+//!
+//! // ALP-GMM as a teacher of the flat trainer: it sets the environment
+//! // parameters θ after every reset and learns where progress is fastest
+//! let env = PointEnv::new(1);
+//! let mut rng = eatc_core::rng_from_seed(0);
+//! let teacher = AlpGmm::new(AlpGmmConfig::default(), false, &env, &mut rng).unwrap();
+//! let cfg = TrainerConfig { method: Method::AlpGmm, total_env_steps: 600, ..Default::default() };
+//! let mut run = Trainer::new(env, GreedyAgent::default(), MidpointPlanner::default(),
+//!                            CountingGenerator::default(), cfg, 0)
+//!     .with_teacher(Box::new(teacher));
+//! while !run.done() {
+//!     run.train_task().unwrap();
+//! }
+//! assert!(run.take_counters().proposals > 0); // one θ per training episode
+//! let report = run.evaluate(4).unwrap();
+//! assert!(report.heldout_env.tasks > 0 && report.heldout_env.success_rate <= 1.0);
+//! ```
+//!
 //! The methods EAT-C is compared against (paper §5, App. A.4–A.5, SPEC §6),
 //! each behind the same traits as EAT-C so that `eatc train --method <name>`
 //! trains, evaluates, logs and checkpoints them with the same code:
