@@ -245,8 +245,20 @@ fn adam_kernel(
         for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
             let g = g + l2 * *p;
             *p *= decay;
-            *m += ob1 * (g - *m);
-            *v = *v * b2 + ob2 * (g * g);
+            // Moments that decay into the subnormal range (a parameter
+            // whose gradient stays zero, e.g. behind a dead ReLU) are set
+            // to zero: subnormal arithmetic costs ~100 cycles per lane on
+            // x86 and made Adam a fifth of a Pendulum run. Values below
+            // f32::MIN_POSITIVE (1.2e-38) change an update by less than
+            // one part in 1e30 of the learning rate.
+            let mn = *m + ob1 * (g - *m);
+            *m = if mn.abs() < f32::MIN_POSITIVE {
+                0.0
+            } else {
+                mn
+            };
+            let vn = *v * b2 + ob2 * (g * g);
+            *v = if vn < f32::MIN_POSITIVE { 0.0 } else { vn };
             let denom = v.sqrt() / bc2_sqrt + eps;
             *p += -step_size * (*m / denom);
             ok &= p.is_finite();

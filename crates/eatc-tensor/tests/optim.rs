@@ -181,3 +181,31 @@ fn adam_state_roundtrip_resumes_identically() {
         .load_state_bytes(&bytes[..bytes.len() / 2], "state")
         .is_err());
 }
+
+/// A parameter whose gradient stays zero (a unit behind a dead ReLU) must
+/// not leave subnormal moments behind: subnormal arithmetic is ~100× slower
+/// on x86 and made Adam a fifth of a Pendulum run. The moments decay to
+/// exactly zero instead of through the subnormal range.
+#[test]
+fn decaying_moments_never_become_subnormal() {
+    let mut store = ParamStore::new();
+    let id = store.add("w", 1, 2, SaveLayout::Vector, &[0.5, -0.5]);
+    let mut adam = Adam::new(&store, AdamConfig::default());
+    store.grad_mut(id).copy_from_slice(&[1e-3, -2e-2]);
+    adam.step(&mut store);
+    let mut reached_zero = false;
+    for step in 2..=3000 {
+        store.grad_mut(id).fill(0.0);
+        adam.step(&mut store);
+        let (m, v) = adam.moments(0);
+        for x in m.iter().chain(v) {
+            assert!(
+                *x == 0.0 || x.is_normal(),
+                "step {step}: moment {x:e} is subnormal"
+            );
+        }
+        reached_zero |= m.iter().all(|x| *x == 0.0);
+        assert!(store.value(id).iter().all(|x| x.is_finite()));
+    }
+    assert!(reached_zero, "the first moments decayed to zero");
+}

@@ -179,6 +179,12 @@ struct EvalArgs {
     /// Tasks per split (default: the run's trainer.eval_tasks).
     #[arg(long)]
     episodes: Option<usize>,
+    /// Test with a sub-goal tree of this depth instead of the run's
+    /// `trainer.depth` (methods with a planner only). `--depth 0` is the
+    /// flat protocol: the agent is given each phase's goal directly, as SAC
+    /// is — it separates what the agent learnt from what the sub-goals add.
+    #[arg(long)]
+    depth: Option<usize>,
 }
 
 #[derive(Debug, Args)]
@@ -460,9 +466,22 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
 fn eval_cmd(args: &EvalArgs) -> Result<()> {
     let dir = run_dir::RunDir::open(&args.run)?;
     let text = std::fs::read_to_string(dir.file("config.toml"))?;
-    let cfg: config::RunConfig = toml::from_str(&text)
+    let mut cfg: config::RunConfig = toml::from_str(&text)
         .map_err(|e| anyhow::anyhow!("{}: {e}", dir.file("config.toml").display()))?;
     let tasks = args.episodes.unwrap_or(cfg.trainer.eval_tasks);
+    if let Some(depth) = args.depth {
+        if !cfg.trainer.method.uses_planner() {
+            anyhow::bail!(
+                "--depth {depth}: method `{}` of {} has no planner to build a tree with",
+                cfg.trainer.method,
+                args.run.display()
+            );
+        }
+        cfg.trainer.depth = depth;
+        cfg.trainer
+            .validate()
+            .map_err(|e| anyhow::anyhow!("--depth {depth}: {e}"))?;
+    }
     let wiring::Outcome::Evaluated(report) =
         wiring::run(&cfg, wiring::Job::Eval { dir: &dir, tasks })?
     else {
