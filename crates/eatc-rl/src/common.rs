@@ -1,5 +1,6 @@
 //! Pieces shared by the learners.
 
+use crate::lanes::Lanes;
 use crate::RlError;
 
 /// How a policy acts: `Explore` samples (uniformly random during SAC's
@@ -8,37 +9,35 @@ use crate::RlError;
 /// `eatc-core`'s, so the learners plug into the trainer's traits directly.
 pub use eatc_core::ActMode;
 
-/// Run two closures, in parallel when `par` (on the current rayon pool),
-/// else one after the other. The results do not depend on `par`.
-pub(crate) fn join<A, B, RA, RB>(par: bool, a: A, b: B) -> (RA, RB)
+/// Run two closures, side by side on the two [`Lanes`] when given, else one
+/// after the other. The results do not depend on which.
+pub(crate) fn join<A, B, RA, RB>(par: Option<&Lanes>, a: A, b: B) -> (RA, RB)
 where
     A: FnOnce() -> RA + Send,
     B: FnOnce() -> RB + Send,
     RA: Send,
     RB: Send,
 {
-    if par {
-        rayon::join(a, b)
-    } else {
-        let ra = a();
-        (ra, b())
+    match par {
+        Some(lanes) => lanes.join(a, b),
+        None => {
+            let ra = a();
+            (ra, b())
+        }
     }
 }
 
-/// A pool of `threads` workers, or `None` for one thread.
-pub(crate) fn make_pool(threads: usize) -> Result<Option<rayon::ThreadPool>, RlError> {
+/// The update's second lane for `threads >= 2` (an update has two lanes, so
+/// more threads than two add nothing), or `None` for one thread.
+pub(crate) fn make_pool(threads: usize) -> Result<Option<Lanes>, RlError> {
     if threads <= 1 {
         return Ok(None);
     }
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map(Some)
-        .map_err(|e| RlError::Config {
-            field: "threads",
-            value: format!("{threads} ({e})"),
-            reason: "could not start the thread pool",
-        })
+    Lanes::new().map(Some).map_err(|e| RlError::Config {
+        field: "threads",
+        value: format!("{threads} ({e})"),
+        reason: "could not start the update's second thread",
+    })
 }
 
 /// The NaN guard on a loss value.

@@ -121,9 +121,11 @@ pub struct SacConfig {
     /// Upper clamp of the actor's log σ. Default `2` (SB3).
     pub log_std_max: f32,
     /// Threads of one update: `1` = fully sequential and deterministic; `2`
-    /// runs the two critics (and the two actor passes) side by side. The
-    /// results do not depend on this value (each network's GEMMs stay
-    /// single-threaded). Default `1`.
+    /// runs the two critics (and the two actor passes) side by side, on the
+    /// calling thread and one helper thread that spins between phases. An
+    /// update has two lanes, so values above 2 act as 2. The results do not
+    /// depend on this value (each network's GEMMs stay single-threaded).
+    /// Default `1`.
     pub threads: usize,
 }
 
@@ -238,8 +240,8 @@ pub struct DiscreteSacConfig {
     pub target_entropy_scale: f32,
     /// Entropy coefficient. Default automatic from α = 1.
     pub entropy_coef: EntropyCoef,
-    /// Threads of one update (`1` = sequential); results do not depend on it.
-    /// Default `1`.
+    /// Threads of one update (`1` = sequential; `2` or more = two lanes, as
+    /// for [`SacConfig::threads`]); results do not depend on it. Default `1`.
     pub threads: usize,
 }
 

@@ -113,7 +113,7 @@ pub struct DiscreteSac {
     logits: Vec<f32>,
     env_steps: u64,
     updates: u64,
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<crate::lanes::Lanes>,
 }
 
 impl DiscreteSac {
@@ -348,17 +348,16 @@ impl DiscreteSac {
     /// One gradient update (critics, actor, α, targets) on a sampled batch.
     pub fn update(&mut self, rng: &mut Rng) -> Result<DiscreteSacStats, RlError> {
         self.replay.sample_into(rng, &mut self.batch)?;
-        match self.pool.take() {
-            Some(pool) => {
-                let r = pool.install(|| self.update_inner(true));
-                self.pool = Some(pool);
-                r
-            }
-            None => self.update_inner(false),
-        }
+        let lanes = self.pool.take();
+        let r = self.update_inner(lanes.as_ref());
+        self.pool = lanes;
+        r
     }
 
-    fn update_inner(&mut self, par: bool) -> Result<DiscreteSacStats, RlError> {
+    fn update_inner(
+        &mut self,
+        par: Option<&crate::lanes::Lanes>,
+    ) -> Result<DiscreteSacStats, RlError> {
         let step = self.updates + 1;
         let b = self.config.batch_size;
         let (od, n) = (self.obs_dim, self.n);

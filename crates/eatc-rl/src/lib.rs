@@ -64,6 +64,11 @@ pub mod config;
 pub mod discrete_sac;
 pub mod envs;
 mod error;
+// The one module with `unsafe`: a scoped hand-off of a closure to a
+// persistent helper thread (lifetime erased; the caller waits for it), the
+// pattern rayon's `join` uses inside. See its SAFETY comments and tests.
+#[allow(unsafe_code)]
+mod lanes;
 pub mod math;
 pub mod nets;
 pub mod optim;

@@ -275,7 +275,7 @@ pub struct Sac {
     act_eps: Vec<f32>,
     env_steps: u64,
     updates: u64,
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<crate::lanes::Lanes>,
 }
 
 impl Sac {
@@ -537,17 +537,13 @@ impl Sac {
         self.replay.sample_into(rng, &mut self.batch)?;
         fill_standard_normal(rng, &mut self.eps_next);
         fill_standard_normal(rng, &mut self.eps_cur);
-        match self.pool.take() {
-            Some(pool) => {
-                let r = pool.install(|| self.update_inner(true));
-                self.pool = Some(pool);
-                r
-            }
-            None => self.update_inner(false),
-        }
+        let lanes = self.pool.take();
+        let r = self.update_inner(lanes.as_ref());
+        self.pool = lanes;
+        r
     }
 
-    fn update_inner(&mut self, par: bool) -> Result<SacStats, RlError> {
+    fn update_inner(&mut self, par: Option<&crate::lanes::Lanes>) -> Result<SacStats, RlError> {
         let step = self.updates + 1;
         let b = self.config.batch_size;
         let (od, ad) = (self.obs_dim, self.act_dim);

@@ -240,6 +240,21 @@ fn discrete_sac_resume_is_exact() {
         }
         out
     };
+    // two threads give the same updates as one
+    let runs: Vec<_> = [1, 2]
+        .into_iter()
+        .map(|threads| {
+            let mut rng = eatc_core::rng_from_seed(4);
+            let cfg = DiscreteSacConfig {
+                threads,
+                ..cfg.clone()
+            };
+            let mut sac = DiscreteSac::new(cfg, 3, 3, 1, &mut rng).unwrap();
+            step(&mut sac, &mut rng, 120)
+        })
+        .collect();
+    assert!(runs[0].len() > 50);
+    assert_eq!(runs[0], runs[1], "discrete SAC depends on the thread count");
     let mut rng = eatc_core::rng_from_seed(4);
     let mut sac = DiscreteSac::new(cfg, 3, 3, 1, &mut rng).unwrap();
     step(&mut sac, &mut rng, 60);

@@ -109,6 +109,27 @@ fn smoke_run_writes_a_complete_run_folder() {
     let ev = run(eatc().args(["eval", &dir.display().to_string(), "--episodes", "2"]));
     let report: Value = serde_json::from_slice(&ev.stdout).unwrap();
     assert_eq!(report["heldout_env"]["tasks"], 2);
+    // the same agent under the flat protocol (no sub-goals)
+    let ev = run(eatc().args([
+        "eval",
+        &dir.display().to_string(),
+        "--episodes",
+        "2",
+        "--depth",
+        "0",
+    ]));
+    let flat: Value = serde_json::from_slice(&ev.stdout).unwrap();
+    assert_eq!(flat["heldout_task"]["tasks"], 2);
+    let deep = eatc()
+        .args(["eval", &dir.display().to_string(), "--depth", "9"])
+        .output()
+        .unwrap();
+    assert!(!deep.status.success());
+    assert!(
+        String::from_utf8_lossy(&deep.stderr).contains("trainer.depth = 9"),
+        "{}",
+        String::from_utf8_lossy(&deep.stderr)
+    );
     // the last episode's sub-goal tree drawn over its environment
     let png = dir.with_extension("png");
     let drawn = run(eatc().args([
@@ -189,6 +210,18 @@ fn every_benchmark_trains_at_the_smoke_preset_with_every_method() {
                 method == "eatc",
                 "{env} {method}: generator proposals {proposals}"
             );
+            if method == "sac" && env == "arm" {
+                // a flat method has no tree to test with another depth
+                let out = eatc()
+                    .args(["eval", &dir.display().to_string(), "--depth", "1"])
+                    .output()
+                    .unwrap();
+                let err = String::from_utf8_lossy(&out.stderr);
+                assert!(
+                    !out.status.success() && err.contains("method `sac`"),
+                    "{err}"
+                );
+            }
         }
     }
 }

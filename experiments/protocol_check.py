@@ -1,0 +1,102 @@
+#!/usr/bin/env python3
+"""Test the same trained agents under two test protocols (issue 7).
+
+For every finished run of a method with a planner in a sweep folder
+(runs/<sweep>/<method>/<benchmark>/seed-<s>/), evaluate the final checkpoint
+twice with `eatc eval`: with the run's own sub-goal tree (the test protocol of
+SPEC section 2) and with `--depth 0` (the flat protocol: the agent is given
+each phase's goal directly, as the flat methods are). The difference separates
+what the agent learnt from what the planner's sub-goals add at test time.
+
+Usage:
+    python3 experiments/protocol_check.py runs/table2-all-small \
+        [--eatc target/release/eatc] [--episodes 20] [--out FILE.md]
+
+Prints (and with --out writes) a Markdown table: success, key steps
+completed (progress) and mean return on new environments and on training
+environments, mean +- std over seeds, for both protocols.
+"""
+
+import argparse
+import json
+import math
+import pathlib
+import subprocess
+import sys
+
+PLANNER_METHODS = {"eatc", "no-eg", "sgt-pg", "eatc-eg-poet"}
+
+
+def evaluate(eatc, run, episodes, depth):
+    cmd = [eatc, "eval", str(run), "--episodes", str(episodes)]
+    if depth is not None:
+        cmd += ["--depth", str(depth)]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed: {out.stderr.strip()}")
+    return json.loads(out.stdout)
+
+
+def mean_std(xs):
+    if not xs:
+        return "—"
+    m = sum(xs) / len(xs)
+    s = math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1)) if len(xs) > 1 else 0.0
+    return m, s
+
+
+def fmt(xs, scale, decimals):
+    r = mean_std(xs)
+    if r == "—":
+        return r
+    return f"{r[0] * scale:.{decimals}f} ± {r[1] * scale:.{decimals}f}"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("sweep", type=pathlib.Path)
+    ap.add_argument("--eatc", default="target/release/eatc")
+    ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("--out", type=pathlib.Path)
+    a = ap.parse_args()
+    if not a.sweep.is_dir():
+        sys.exit(f"error: {a.sweep} is not a sweep folder")
+    # (method, benchmark) -> protocol -> split -> metric -> [values over seeds]
+    table = {}
+    for summary in sorted(a.sweep.glob("*/*/seed-*/summary.json")):
+        run = summary.parent
+        method, bench = run.parent.parent.name, run.parent.name
+        if method not in PLANNER_METHODS:
+            continue
+        depth = None
+        for proto, d in (("tree", depth), ("flat", 0)):
+            rep = evaluate(a.eatc, run, a.episodes, d)
+            cell = table.setdefault((method, bench), {}).setdefault(proto, {})
+            for split in ("heldout_env", "heldout_task"):
+                for metric in ("success_rate", "mean_progress", "mean_return"):
+                    cell.setdefault(split, {}).setdefault(metric, []).append(rep[split][metric])
+        print(f"evaluated {run}", file=sys.stderr)
+    lines = [
+        f"Same agents, two test protocols ({a.episodes} tasks per split, final checkpoints of `{a.sweep}`).",
+        "`tree` = the run's own sub-goal tree (SPEC §2 test protocol); `flat` = `eatc eval --depth 0`.",
+        "",
+        "| method | benchmark | protocol | success, new envs (%) | key steps, new envs (%) | return, new envs | success, training envs (%) | key steps, training envs (%) | return, training envs |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for (method, bench), protos in sorted(table.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        for proto in ("tree", "flat"):
+            c = protos[proto]
+            row = [method, bench, proto]
+            for split in ("heldout_env", "heldout_task"):
+                row.append(fmt(c[split]["success_rate"], 100, 1))
+                row.append(fmt(c[split]["mean_progress"], 100, 1))
+                row.append(fmt(c[split]["mean_return"], 1, 3))
+            lines.append("| " + " | ".join(row) + " |")
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if a.out:
+        a.out.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
