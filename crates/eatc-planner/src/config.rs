@@ -32,9 +32,14 @@ pub struct PlannerConfig {
     pub cost_steps: usize,
     /// Cost-model minibatch size. Default 128.
     pub cost_batch: usize,
-    /// Segments in D_p before the learned cost replaces the Euclidean prior.
-    /// Default 64.
+    /// Segments in D_p before the cost model is trained. Default 64.
     pub cost_min_data: usize,
+    /// Gradient steps the cost model takes before its predictions replace
+    /// the Euclidean prior. Default 100 (50 `train` calls at the default
+    /// `cost_steps`): a regressor after its first couple of steps predicts
+    /// about 0 steps for every segment, which made unexecuted segments look
+    /// free to the planner's credit assignment.
+    pub cost_warmup_steps: usize,
     /// Steps per unit of goal-space distance for the Euclidean prior; 0 means
     /// `1 / ε` (an agent covering ε per step). Default 0.
     pub prior_steps_per_unit: f32,
@@ -57,6 +62,7 @@ impl Default for PlannerConfig {
             cost_steps: 2,
             cost_batch: 128,
             cost_min_data: 64,
+            cost_warmup_steps: 100,
             prior_steps_per_unit: 0.0,
             max_grad_norm: 1.0,
         }

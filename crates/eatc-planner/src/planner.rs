@@ -198,7 +198,7 @@ impl PathPlanner {
 
     /// Whether the learned cost model is in use (enough data seen).
     pub fn cost_model_active(&self) -> bool {
-        self.book.cost_updates > 0
+        self.book.cost_updates >= self.cfg.cost_warmup_steps.max(1) as u64
     }
 
     fn train_policy(
@@ -538,9 +538,17 @@ mod tests {
             (p.segment_cost(&[0.0, 0.0], &[0.0, 0.5], &[0.0]) - 10.0).abs() < 1e-4,
             "Euclidean prior first"
         );
-        for _ in 0..400 {
+        // a barely trained regressor does not replace the prior
+        p.train(&[], &segs, &mut rng).unwrap();
+        assert!(!p.cost_model_active());
+        assert!(
+            (p.segment_cost(&[0.0, 0.0], &[0.0, 0.5], &[0.0]) - 10.0).abs() < 1e-4,
+            "the prior until the warm-up steps are done"
+        );
+        for _ in 0..399 {
             p.train(&[], &segs, &mut rng).unwrap();
         }
+        assert!(p.cost_model_active());
         let near = p.segment_cost(&[0.1, 0.1], &[0.1, 0.9], &[0.0]);
         let far = p.segment_cost(&[0.1, 0.5], &[0.9, 0.5], &[0.0]);
         assert!(
