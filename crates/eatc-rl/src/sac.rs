@@ -23,7 +23,7 @@
 //! Each network's GEMMs stay single-threaded, so results are identical for
 //! every thread count.
 //!
-//! Speed (see `docs/baselines/perf-notes.md`): frozen layers read their
+//! Speed (see `docs/perf-notes.md`): frozen layers read their
 //! weights in place and compute no weight gradient; the tanh-Gaussian head
 //! (`ã`, `log π` and their gradients) is one fused kernel off the tape
 //! ([`crate::math::squash_forward`]).
