@@ -37,19 +37,13 @@ def evaluate(eatc, run, episodes, depth):
     return json.loads(out.stdout)
 
 
-def mean_std(xs):
+def fmt(xs, scale, decimals):
+    """Mean ± sample std over seeds, scaled; "—" without values."""
     if not xs:
         return "—"
     m = sum(xs) / len(xs)
     s = math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1)) if len(xs) > 1 else 0.0
-    return m, s
-
-
-def fmt(xs, scale, decimals):
-    r = mean_std(xs)
-    if r == "—":
-        return r
-    return f"{r[0] * scale:.{decimals}f} ± {r[1] * scale:.{decimals}f}"
+    return f"{m * scale:.{decimals}f} ± {s * scale:.{decimals}f}"
 
 
 def main():
@@ -68,8 +62,7 @@ def main():
         method, bench = run.parent.parent.name, run.parent.name
         if method not in PLANNER_METHODS:
             continue
-        depth = None
-        for proto, d in (("tree", depth), ("flat", 0)):
+        for proto, d in (("tree", None), ("flat", 0)):
             rep = evaluate(a.eatc, run, a.episodes, d)
             cell = table.setdefault((method, bench), {}).setdefault(proto, {})
             for split in ("heldout_env", "heldout_task"):
