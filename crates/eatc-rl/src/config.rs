@@ -116,6 +116,10 @@ pub struct SacConfig {
     pub target_entropy: Option<f32>,
     /// Entropy coefficient. Default automatic from α = 1.
     pub entropy_coef: EntropyCoef,
+    /// Keep the entropy term `−α log π(ã'|s')` in the critic target (the
+    /// soft backup of Haarnoja et al.). `false` backs up `min Q̄` only, so the
+    /// Q scale does not grow with α. Default `true` (SB3, Table 5).
+    pub backup_entropy: bool,
     /// Lower clamp of the actor's log σ. Default `−20` (SB3).
     pub log_std_min: f32,
     /// Upper clamp of the actor's log σ. Default `2` (SB3).
@@ -143,6 +147,7 @@ impl Default for SacConfig {
             target_update_interval: 1,
             target_entropy: None,
             entropy_coef: EntropyCoef::default(),
+            backup_entropy: true,
             log_std_min: -20.0,
             log_std_max: 2.0,
             threads: 1,
@@ -240,6 +245,17 @@ pub struct DiscreteSacConfig {
     pub target_entropy_scale: f32,
     /// Entropy coefficient. Default automatic from α = 1.
     pub entropy_coef: EntropyCoef,
+    /// Keep the entropy term `−α Σ π log π` in the critic target (the soft
+    /// backup of Christodoulou 2019). Default `false`: back up `Σ π min Q̄`
+    /// only, so that the Q scale does not grow with α.
+    ///
+    /// With the soft backup and a terminal sub-goal reward (150 in the
+    /// paper), α grows to the scale of the Q differences, the entropy bonus
+    /// per step then outweighs reaching the goal (which ends the bonus), the
+    /// policy learns to avoid goals and α runs away (to 10³–10⁴ within
+    /// 30k–60k steps on the gridworld; `docs/DECISIONS.md`). The actor and α
+    /// losses keep the entropy term either way.
+    pub backup_entropy: bool,
     /// Threads of one update (`1` = sequential; `2` or more = two lanes, as
     /// for [`SacConfig::threads`]); results do not depend on it. Default `1`.
     pub threads: usize,
@@ -261,6 +277,7 @@ impl Default for DiscreteSacConfig {
             target_entropy: None,
             target_entropy_scale: 0.89,
             entropy_coef: EntropyCoef::default(),
+            backup_entropy: false,
             threads: 1,
         }
     }

@@ -5,7 +5,9 @@
 //! loss (no sampling, no reparameterisation):
 //!
 //! - `V(s') = Σ_a π(a|s') (min_i Q̄_i(s', a) − α log π(a|s'))`,
-//!   `y = r + γ (1 − done) V(s')`;
+//!   `y = r + γ (1 − done) V(s')`, where the `α log π` term is kept only
+//!   with [`DiscreteSacConfig::backup_entropy`] (off by default: with it,
+//!   α runs away on terminal goal rewards);
 //! - critic `i`: `½ mean (Q_i(s, a_t) − y)²`;
 //! - actor: `mean_s Σ_a π(a|s) (α log π(a|s) − min_i Q_i(s, a))` with the
 //!   Q-values detached;
@@ -362,6 +364,11 @@ impl DiscreteSac {
         let b = self.config.batch_size;
         let (od, n) = (self.obs_dim, self.n);
         let alpha = self.log_alpha.exp();
+        let alpha_backup = if self.config.backup_entropy {
+            alpha
+        } else {
+            0.0
+        };
         let gamma = self.config.gamma;
         for k in 0..b {
             self.idx[k] = self.batch.actions[k] as usize;
@@ -437,7 +444,7 @@ impl DiscreteSac {
             p_next,
             lp_next,
             n,
-            alpha,
+            alpha_backup,
             gamma,
             y,
         );

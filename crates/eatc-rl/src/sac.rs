@@ -548,6 +548,11 @@ impl Sac {
         let b = self.config.batch_size;
         let (od, ad) = (self.obs_dim, self.act_dim);
         let alpha = self.log_alpha.exp();
+        let alpha_backup = if self.config.backup_entropy {
+            alpha
+        } else {
+            0.0
+        };
         let gamma = self.config.gamma;
         let Sac {
             actor,
@@ -631,7 +636,7 @@ impl Sac {
             &lane0.tq,
             &lane1.tq,
             logp_next,
-            alpha,
+            alpha_backup,
             gamma,
             y,
         );

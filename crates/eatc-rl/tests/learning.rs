@@ -112,20 +112,10 @@ fn grid_success(sac: &mut DiscreteSac, episodes: usize, seed: u64) -> f32 {
     wins as f32 / episodes as f32
 }
 
-#[test]
-fn discrete_sac_solves_goal_conditioned_grid_navigation() {
-    let cfg = DiscreteSacConfig {
-        hidden: vec![128, 128],
-        batch_size: 64,
-        buffer_capacity: 50_000,
-        learning_starts: 500,
-        lr: 1e-3,
-        target_entropy_scale: 0.3,
-        // A small initial α: with a true terminal at the goal, a large
-        // entropy bonus makes staying alive worth more than the sparse reward.
-        entropy_coef: EntropyCoef::Auto { initial: 0.01 },
-        ..DiscreteSacConfig::default()
-    };
+/// Train discrete SAC on the 4×4 goal-conditioned grid for `steps` env steps
+/// with the goal reward scaled by `reward_scale`; returns the agent and the
+/// largest α seen.
+fn train_grid(cfg: DiscreteSacConfig, reward_scale: f32, steps: usize) -> (DiscreteSac, f32) {
     let mut rng = eatc_core::rng_from_seed(3);
     let mut env_rng = eatc_core::rng_from_seed(4);
     let mut sac = DiscreteSac::new(cfg, 4, 4, 2, &mut rng).unwrap();
@@ -134,8 +124,9 @@ fn discrete_sac_solves_goal_conditioned_grid_navigation() {
     let mut next = vec![0.0; 2];
     let (mut x, mut xn) = (Vec::new(), Vec::new());
     let mut a = [0.0f32];
+    let mut max_alpha = sac.alpha();
     env.reset(TASK, &mut env_rng, &mut obs);
-    for _ in 0..8_000 {
+    for _ in 0..steps {
         grid_input(&env, &obs, &mut x);
         sac.act(&x, ActMode::Explore, &mut rng, &mut a);
         let out = env.step(&a, &mut env_rng, &mut next);
@@ -144,21 +135,71 @@ fn discrete_sac_solves_goal_conditioned_grid_navigation() {
         sac.store(&Transition {
             obs: &x,
             action: &a,
-            reward: out.reward,
+            reward: out.reward * reward_scale,
             next_obs: &xn,
             terminated: out.terminated,
             truncated: out.truncated,
             goal: &[gx as f32, gy as f32],
         });
         sac.train_step(&mut rng).unwrap();
+        max_alpha = max_alpha.max(sac.alpha());
         if out.terminated || out.truncated {
             env.reset(TASK, &mut env_rng, &mut obs);
         } else {
             obs.copy_from_slice(&next);
         }
     }
+    (sac, max_alpha)
+}
+
+fn small_grid_config() -> DiscreteSacConfig {
+    DiscreteSacConfig {
+        hidden: vec![128, 128],
+        batch_size: 64,
+        buffer_capacity: 50_000,
+        learning_starts: 500,
+        lr: 1e-3,
+        ..DiscreteSacConfig::default()
+    }
+}
+
+#[test]
+fn discrete_sac_solves_goal_conditioned_grid_navigation() {
+    let cfg = DiscreteSacConfig {
+        target_entropy_scale: 0.3,
+        // A small initial α: the reward is 1, and the soft backup is on
+        // here (Christodoulou's algorithm as published).
+        entropy_coef: EntropyCoef::Auto { initial: 0.01 },
+        backup_entropy: true,
+        ..small_grid_config()
+    };
+    let (mut sac, _) = train_grid(cfg, 1.0, 8_000);
     let success = grid_success(&mut sac, 200, 99);
     assert!(success >= 0.9, "success rate {success}");
+}
+
+/// The paper's terminal sub-goal reward (150) with the default α = 1 and
+/// target entropy. With the soft backup the entropy bonus per step soon
+/// outweighs reaching the goal, which ends the bonus: the policy learns to
+/// avoid the goal (3.5% success here; on the gridworld benchmarks α then runs
+/// away to 10³–10⁴). The default (no entropy in the backup) keeps α at the
+/// scale of the Q differences (about 18 here) and solves the task.
+#[test]
+fn default_discrete_sac_solves_a_large_terminal_reward_where_the_soft_backup_fails() {
+    let (mut sac, max_alpha) = train_grid(small_grid_config(), 150.0, 8_000);
+    let success = grid_success(&mut sac, 200, 99);
+    assert!(max_alpha < 30.0, "default: α reached {max_alpha}");
+    assert!(success >= 0.9, "default: success rate {success}");
+    let soft = DiscreteSacConfig {
+        backup_entropy: true,
+        ..small_grid_config()
+    };
+    let (mut sac, max_alpha) = train_grid(soft, 150.0, 8_000);
+    let success = grid_success(&mut sac, 200, 99);
+    assert!(
+        success < 0.5,
+        "soft backup: success {success} (α reached {max_alpha})"
+    );
 }
 
 /// A point on a line must move to a target: obs `[x, target]`, action `dx`

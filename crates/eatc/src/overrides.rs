@@ -17,25 +17,47 @@ fn parse_value(value: &str) -> toml::Value {
     }
 }
 
-/// Set `path` (dotted, e.g. `planner.depth`) in `root` to `value`. The key
-/// must exist already: the defaults name every key, so a missing key is a typo.
-pub fn set_path(root: &mut toml::Value, path: &str, value: &str) -> Result<()> {
+/// A key that the serialised defaults do not show: an `Option` field that is
+/// `None` by default (TOML has no null, so it is left out), or a typo. It is
+/// inserted, then checked against the config type once everything is merged.
+#[derive(Debug)]
+struct Absent {
+    path: String,
+    source: String,
+}
+
+/// Set `path` (dotted, e.g. `planner.depth`) in `root` to `value`. A key the
+/// defaults show keeps its type; one they do not show is recorded in `absent`
+/// and checked by [`resolve`] (unknown key or wrong type: an error naming it).
+fn set_path(
+    root: &mut toml::Value,
+    path: &str,
+    value: &str,
+    absent: &mut Vec<Absent>,
+    source: &str,
+) -> Result<()> {
     let mut cur = root;
     let parts: Vec<&str> = path.split('.').collect();
     for (i, part) in parts.iter().enumerate() {
+        let last = i + 1 == parts.len();
         let table = cur
             .as_table_mut()
             .ok_or_else(|| anyhow!("`{}` is not a table", parts[..i].join(".")))?;
         if !table.contains_key(*part) {
-            let mut known: Vec<&String> = table.keys().collect();
-            known.sort();
-            let known: Vec<&str> = known.iter().map(|s| s.as_str()).collect();
-            bail!(
-                "unknown config key `{path}` (no `{part}` here; known: {})",
-                known.join(", ")
-            );
-        }
-        if i + 1 == parts.len() {
+            absent.push(Absent {
+                path: path.to_string(),
+                source: source.to_string(),
+            });
+            let new = if last {
+                parse_value(value)
+            } else {
+                toml::Value::Table(Default::default())
+            };
+            table.insert(part.to_string(), new);
+            if last {
+                return Ok(());
+            }
+        } else if last {
             let old = &table[*part];
             let new = parse_value(value);
             // an integer where a float is expected is fine
@@ -56,18 +78,19 @@ pub fn set_path(root: &mut toml::Value, path: &str, value: &str) -> Result<()> {
             table.insert(part.to_string(), new);
             return Ok(());
         }
-        cur = table.get_mut(*part).expect("checked above");
+        cur = table.get_mut(*part).expect("present or inserted above");
     }
     Ok(())
 }
 
-/// Merge `overlay` into `base` key by key; a key absent from `base` is an error
-/// naming it (with `source` for the message).
-pub fn merge(
+/// Merge `overlay` into `base` key by key; a key absent from `base` is
+/// inserted and recorded in `absent` (`source` names the file in messages).
+fn merge(
     base: &mut toml::Value,
     overlay: &toml::Value,
     prefix: &str,
     source: &str,
+    absent: &mut Vec<Absent>,
 ) -> Result<()> {
     let (Some(b), Some(o)) = (base.as_table_mut(), overlay.as_table()) else {
         bail!("{source}: `{prefix}` must be a table");
@@ -80,14 +103,13 @@ pub fn merge(
         };
         match b.get_mut(k) {
             None => {
-                let mut known: Vec<&str> = b.keys().map(|s| s.as_str()).collect();
-                known.sort();
-                bail!(
-                    "{source}: unknown config key `{key}` (known here: {})",
-                    known.join(", ")
-                );
+                absent.push(Absent {
+                    path: key,
+                    source: format!("{source}: "),
+                });
+                b.insert(k.clone(), v.clone());
             }
-            Some(slot) if slot.is_table() => merge(slot, v, &key, source)?,
+            Some(slot) if slot.is_table() => merge(slot, v, &key, source, absent)?,
             Some(slot) => {
                 let v = match (&*slot, v) {
                     (toml::Value::Float(_), toml::Value::Integer(n)) => {
@@ -117,22 +139,84 @@ pub fn resolve<T: Serialize + DeserializeOwned>(
     file: Option<&Path>,
     sets: &[String],
 ) -> Result<T> {
-    let mut value = toml::Value::try_from(base).context("serialising the default config")?;
+    let defaults = toml::Value::try_from(base).context("serialising the default config")?;
+    let mut value = defaults.clone();
+    let mut absent = Vec::new();
     if let Some(path) = file {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading config file {}", path.display()))?;
         let overlay: toml::Value =
             toml::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
-        merge(&mut value, &overlay, "", &path.display().to_string())?;
+        merge(
+            &mut value,
+            &overlay,
+            "",
+            &path.display().to_string(),
+            &mut absent,
+        )?;
     }
     for s in sets {
         let (k, v) = s
             .split_once('=')
             .ok_or_else(|| anyhow!("--set `{s}`: expected key=value"))?;
-        set_path(&mut value, k.trim(), v.trim()).with_context(|| format!("--set {s}"))?;
+        set_path(
+            &mut value,
+            k.trim(),
+            v.trim(),
+            &mut absent,
+            &format!("--set {s}: "),
+        )
+        .with_context(|| format!("--set {s}"))?;
+    }
+    for a in &absent {
+        check_absent::<T>(&defaults, &value, a)?;
     }
     let text = toml::to_string(&value).context("re-serialising the config")?;
     toml::from_str(&text).map_err(|e| anyhow!("invalid config: {e}"))
+}
+
+/// Check one key the defaults do not show: the defaults with just that key
+/// (at its merged value) must deserialise into `T`. serde names the fields
+/// it expected, `Option` fields included.
+fn check_absent<T: DeserializeOwned>(
+    defaults: &toml::Value,
+    merged: &toml::Value,
+    a: &Absent,
+) -> Result<()> {
+    let parts: Vec<&str> = a.path.split('.').collect();
+    let mut from = merged;
+    for p in &parts {
+        from = &from[*p];
+    }
+    let mut probe = defaults.clone();
+    let mut cur = &mut probe;
+    for (i, p) in parts.iter().enumerate() {
+        let t = cur
+            .as_table_mut()
+            .expect("tables along the path were merged");
+        if i + 1 == parts.len() {
+            t.insert(p.to_string(), from.clone());
+            break;
+        }
+        cur = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(Default::default()));
+    }
+    let text = toml::to_string(&probe).context("re-serialising the config")?;
+    let Err(e) = toml::from_str::<T>(&text) else {
+        return Ok(());
+    };
+    let msg = e.to_string();
+    let line = msg
+        .lines()
+        .rev()
+        .find(|l| !l.trim().is_empty())
+        .unwrap_or(&msg)
+        .trim();
+    if line.contains("unknown field") {
+        bail!("{}unknown config key `{}` ({line})", a.source, a.path);
+    }
+    bail!("{}config key `{}`: {line}", a.source, a.path)
 }
 
 #[cfg(test)]
@@ -198,5 +282,52 @@ mod tests {
         std::fs::write(&f, "[planner]\ndepth = 2\n").unwrap();
         let c: Outer = resolve(&Outer::default(), Some(&f), &[]).unwrap();
         assert_eq!(c.planner.depth, 2);
+    }
+
+    #[derive(Debug, Serialize, Deserialize, PartialEq, Default)]
+    #[serde(deny_unknown_fields, default)]
+    struct WithOption {
+        target: Option<f32>,
+        steps: usize,
+    }
+    #[derive(Debug, Serialize, Deserialize, PartialEq, Default)]
+    #[serde(deny_unknown_fields, default)]
+    struct OuterOpt {
+        sac: WithOption,
+    }
+
+    #[test]
+    fn option_fields_that_default_to_none_can_be_set() {
+        let c: OuterOpt = resolve(&OuterOpt::default(), None, &["sac.target=-1.5".into()]).unwrap();
+        assert_eq!(c.sac.target, Some(-1.5));
+        let c: OuterOpt = resolve(&OuterOpt::default(), None, &["sac.target=2".into()]).unwrap();
+        assert_eq!(c.sac.target, Some(2.0));
+        let dir = std::env::temp_dir().join(format!("eatc-cfg-opt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("o.toml");
+        std::fs::write(&f, "[sac]\ntarget = 0.25\n").unwrap();
+        let c: OuterOpt = resolve(&OuterOpt::default(), Some(&f), &[]).unwrap();
+        assert_eq!(c.sac.target, Some(0.25));
+        // a typo is still an unknown key, and serde lists the Option field too
+        let e = resolve(&OuterOpt::default(), None, &["sac.targte=1".into()]).unwrap_err();
+        let msg = format!("{e:#}");
+        assert!(
+            msg.contains("unknown config key `sac.targte`") && msg.contains("`target`"),
+            "{msg}"
+        );
+        std::fs::write(&f, "[sac]\ntargte = 0.25\n").unwrap();
+        let e = resolve(&OuterOpt::default(), Some(&f), &[]).unwrap_err();
+        let msg = format!("{e:#}");
+        assert!(
+            msg.contains("sac.targte") && msg.contains("o.toml"),
+            "{msg}"
+        );
+        // a wrong type for an Option field names the key
+        let e = resolve(&OuterOpt::default(), None, &["sac.target=high".into()]).unwrap_err();
+        let msg = format!("{e:#}");
+        assert!(msg.contains("config key `sac.target`"), "{msg}");
+        // a missing table along the path is an unknown key too
+        let e = resolve(&OuterOpt::default(), None, &["sack.target=1".into()]).unwrap_err();
+        assert!(format!("{e:#}").contains("unknown config key `sack.target`"));
     }
 }
