@@ -189,6 +189,74 @@ pub(crate) fn save_actor_critic(
     }
 }
 
+/// Save a SAC learner's weights, optimiser moments and (per `$save`) replay
+/// buffer into `$dir`, and evaluate to its `meta.json` record: the struct
+/// literal `$meta { variant fields }` completed with the fields both variants
+/// share (counters, α and its optimiser, Adam step counts, the caller's RNG,
+/// the replay cursor). Both variants name these fields alike, in the learner
+/// (`actor_opt`, `critic_opts`, `replay`, …) and in their metadata.
+macro_rules! save_sac {
+    ($sac:expr, $dir:expr, $rng:expr, $save:expr, $meta:ident { $($field:ident: $value:expr),* $(,)? }) => {{
+        let sac = $sac;
+        let [c0, c1] = &sac.critic_opts;
+        let replay = $crate::checkpoint::save_actor_critic(
+            $dir,
+            sac.stores(),
+            [&sac.actor_opt, c0, c1],
+            &sac.replay,
+            $save,
+        )?;
+        $meta {
+            $($field: $value,)*
+            env_steps: sac.env_steps,
+            updates: sac.updates,
+            log_alpha: sac.log_alpha,
+            alpha_adam: sac.alpha_opt,
+            actor_adam_steps: sac.actor_opt.steps().to_vec(),
+            critic_adam_steps: [c0.steps().to_vec(), c1.steps().to_vec()],
+            rng: $rng.clone(),
+            replay,
+        }
+    }};
+}
+pub(crate) use save_sac;
+
+/// Restore into a freshly built SAC learner `$sac` what [`save_sac`] wrote
+/// into `$dir`, with `$meta` read from `meta.json` (errors name `$meta_path`).
+macro_rules! restore_sac {
+    ($sac:expr, $dir:expr, $meta_path:expr, $meta:expr) => {{
+        let sac = $sac;
+        let meta = $meta;
+        let [c0, c1] = &mut sac.critics;
+        let [t0, t1] = &mut sac.targets;
+        let [o0, o1] = &mut sac.critic_opts;
+        $crate::checkpoint::load_actor_critic(
+            $dir,
+            $meta_path,
+            [
+                &mut sac.actor.store,
+                &mut c0.store,
+                &mut c1.store,
+                &mut t0.store,
+                &mut t1.store,
+            ],
+            [&mut sac.actor_opt, o0, o1],
+            [
+                &meta.actor_adam_steps,
+                &meta.critic_adam_steps[0],
+                &meta.critic_adam_steps[1],
+            ],
+            meta.replay,
+            &mut sac.replay,
+        )?;
+        sac.env_steps = meta.env_steps;
+        sac.updates = meta.updates;
+        sac.log_alpha = meta.log_alpha;
+        sac.alpha_opt = meta.alpha_adam;
+    }};
+}
+pub(crate) use restore_sac;
+
 /// Load what [`save_actor_critic`] wrote into a freshly built learner's
 /// stores, optimisers (with the step counts `steps` from `meta.json`, named
 /// by `meta` in errors) and replay buffer.

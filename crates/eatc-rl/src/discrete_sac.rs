@@ -535,36 +535,21 @@ impl DiscreteSac {
         replay: ReplaySave,
     ) -> Result<(), RlError> {
         let dir = dir.as_ref();
-        let [c0, c1] = &self.critic_opts;
-        let replay = checkpoint::save_actor_critic(
+        let meta = checkpoint::save_sac!(
+            self,
             dir,
-            self.stores(),
-            [&self.actor_opt, c0, c1],
-            &self.replay,
+            rng,
             replay,
-        )?;
-        checkpoint::write_json(
-            &dir.join("meta.json"),
-            &Meta {
+            Meta {
                 format: FORMAT.into(),
                 version: VERSION,
                 config: self.config.clone(),
                 obs_dim: self.obs_dim,
                 goal_dim: self.goal_dim,
                 n_actions: self.n,
-                env_steps: self.env_steps,
-                updates: self.updates,
-                log_alpha: self.log_alpha,
-                alpha_adam: self.alpha_opt,
-                actor_adam_steps: self.actor_opt.steps().to_vec(),
-                critic_adam_steps: [
-                    self.critic_opts[0].steps().to_vec(),
-                    self.critic_opts[1].steps().to_vec(),
-                ],
-                rng: rng.clone(),
-                replay,
-            },
-        )
+            }
+        );
+        checkpoint::write_json(&dir.join("meta.json"), &meta)
     }
 
     /// Load a checkpoint written by [`DiscreteSac::save`]; returns the agent
@@ -591,38 +576,7 @@ impl DiscreteSac {
             &mut init,
         )
         .map_err(|e| RlError::ckpt(&meta_path, e.to_string()))?;
-        let DiscreteSac {
-            actor,
-            critics: [c0, c1],
-            targets: [t0, t1],
-            actor_opt,
-            critic_opts: [o0, o1],
-            replay,
-            ..
-        } = &mut sac;
-        checkpoint::load_actor_critic(
-            dir,
-            &meta_path,
-            [
-                &mut actor.store,
-                &mut c0.store,
-                &mut c1.store,
-                &mut t0.store,
-                &mut t1.store,
-            ],
-            [actor_opt, o0, o1],
-            [
-                &meta.actor_adam_steps,
-                &meta.critic_adam_steps[0],
-                &meta.critic_adam_steps[1],
-            ],
-            meta.replay,
-            replay,
-        )?;
-        sac.env_steps = meta.env_steps;
-        sac.updates = meta.updates;
-        sac.log_alpha = meta.log_alpha;
-        sac.alpha_opt = meta.alpha_adam;
+        checkpoint::restore_sac!(&mut sac, dir, &meta_path, &meta);
         Ok((sac, meta.rng))
     }
 }
