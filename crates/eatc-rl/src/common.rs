@@ -79,3 +79,19 @@ pub(crate) fn guard_param(
 pub(crate) fn tensor_err(path: &std::path::Path, e: eatc_tensor::TensorError) -> RlError {
     RlError::ckpt(path, e.to_string())
 }
+
+/// Add the gradients of `shadow` (a copy of `main`'s parameters, with the
+/// same ids, that recorded the second half of a batch) into `main`'s.
+pub(crate) fn add_shadow_grads(
+    main: &mut eatc_tensor::ParamStore,
+    shadow: &eatc_tensor::ParamStore,
+) {
+    for id in shadow.ids() {
+        if shadow.has_grad(id) {
+            let src = shadow.grad(id);
+            for (d, s) in main.grad_mut(id).iter_mut().zip(src) {
+                *d += *s;
+            }
+        }
+    }
+}

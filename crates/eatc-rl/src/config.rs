@@ -256,6 +256,13 @@ pub struct DiscreteSacConfig {
     /// 30k–60k steps on the gridworld; `docs/DECISIONS.md`). The actor and α
     /// losses keep the entropy term either way.
     pub backup_entropy: bool,
+    /// Threshold δ of the critics' Huber loss: quadratic within δ of the
+    /// target, linear beyond, so one large TD error moves a critic no more
+    /// than an error of δ does (DQN's loss). `inf` gives Christodoulou's
+    /// `½ mean (Q − y)²`. Default `1.0`: with the squared loss and the
+    /// paper's terminal sub-goal reward of 150, the critics diverged in 3 of
+    /// 8 gridworld runs of 150k steps (`docs/DECISIONS.md`).
+    pub critic_huber_delta: f32,
     /// Threads of one update (`1` = sequential; `2` or more = two lanes, as
     /// for [`SacConfig::threads`]); results do not depend on it. Default `1`.
     pub threads: usize,
@@ -278,6 +285,7 @@ impl Default for DiscreteSacConfig {
             target_entropy_scale: 0.89,
             entropy_coef: EntropyCoef::default(),
             backup_entropy: false,
+            critic_huber_delta: 1.0,
             threads: 1,
         }
     }
@@ -300,6 +308,12 @@ impl DiscreteSacConfig {
             self.target_update_interval,
         )?;
         check(self.threads > 0, "threads", self.threads, "must be >= 1")?;
+        check(
+            self.critic_huber_delta > 0.0,
+            "critic_huber_delta",
+            self.critic_huber_delta,
+            "must be > 0 (inf = squared loss)",
+        )?;
         check(
             self.target_entropy_scale.is_finite(),
             "target_entropy_scale",

@@ -8,7 +8,9 @@
 //!   `y = r + γ (1 − done) V(s')`, where the `α log π` term is kept only
 //!   with [`DiscreteSacConfig::backup_entropy`] (off by default: with it,
 //!   α runs away on terminal goal rewards);
-//! - critic `i`: `½ mean (Q_i(s, a_t) − y)²`;
+//! - critic `i`: the Huber loss of `Q_i(s, a_t) − y` with threshold
+//!   [`DiscreteSacConfig::critic_huber_delta`] (1 by default; `inf` gives
+//!   Christodoulou's `½ mean (Q_i(s, a_t) − y)²`);
 //! - actor: `mean_s Σ_a π(a|s) (α log π(a|s) − min_i Q_i(s, a))` with the
 //!   Q-values detached;
 //! - `log α`: `log α · (H(π) − H̄)`, `H̄ = target_entropy_scale · ln |A|`
@@ -468,12 +470,17 @@ impl DiscreteSac {
         let polyak =
             (step % self.config.target_update_interval as u64 == 0).then_some(self.config.tau);
         let [t0, t1] = targets;
+        let huber = self.config.critic_huber_delta;
         let train = |lane: &mut Lane, critic: &mut Model, opt: &mut Adam, target: &mut Model, q| {
             let g = &mut lane.g_train;
             let qa = g.gather(q, idx);
             let yt = g.constant(y, b, 1);
-            let mse = g.mse_loss(qa, yt);
-            let loss = g.mul_scalar(mse, 0.5);
+            let loss = if huber.is_finite() {
+                g.huber_loss(qa, yt, huber)
+            } else {
+                let mse = g.mse_loss(qa, yt);
+                g.mul_scalar(mse, 0.5)
+            };
             let lv = g.scalar(loss);
             let q_mean = g.value(qa).iter().sum::<f32>() / b as f32;
             if !lv.is_finite() {

@@ -32,7 +32,7 @@
 //! [`crate::replay`]).
 
 use crate::checkpoint::{self, ReplayCursor, ReplaySave};
-use crate::common::{guard, guard_param, join, make_pool, ActMode};
+use crate::common::{add_shadow_grads, guard, guard_param, join, make_pool, ActMode};
 use crate::config::{EntropyCoef, SacConfig};
 use crate::math::{fill_standard_normal, sac_targets, squash_backward, squash_forward};
 use crate::nets::{linear_row, mlp_infer, relu_mlp};
@@ -755,14 +755,7 @@ impl Sac {
         guard_param(LEARNER, bad0.or(bad1), step)?;
 
         // The shadow's gradients are added in, then the actor steps.
-        for id in shadow.ids() {
-            if shadow.has_grad(id) {
-                let src = shadow.grad(id);
-                for (d, s) in main.grad_mut(id).iter_mut().zip(src) {
-                    *d += *s;
-                }
-            }
-        }
+        add_shadow_grads(main, shadow);
         let bad = adam_step(&mut self.actor_opt, &mut self.actor.store);
         guard_param(LEARNER, bad, step)?;
 

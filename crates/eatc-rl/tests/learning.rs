@@ -167,10 +167,11 @@ fn small_grid_config() -> DiscreteSacConfig {
 fn discrete_sac_solves_goal_conditioned_grid_navigation() {
     let cfg = DiscreteSacConfig {
         target_entropy_scale: 0.3,
-        // A small initial α: the reward is 1, and the soft backup is on
-        // here (Christodoulou's algorithm as published).
+        // A small initial α: the reward is 1, and this is Christodoulou's
+        // algorithm as published (soft backup, squared critic loss).
         entropy_coef: EntropyCoef::Auto { initial: 0.01 },
         backup_entropy: true,
+        critic_huber_delta: f32::INFINITY,
         ..small_grid_config()
     };
     let (mut sac, _) = train_grid(cfg, 1.0, 8_000);
@@ -179,26 +180,28 @@ fn discrete_sac_solves_goal_conditioned_grid_navigation() {
 }
 
 /// The paper's terminal sub-goal reward (150) with the default α = 1 and
-/// target entropy. With the soft backup the entropy bonus per step soon
-/// outweighs reaching the goal, which ends the bonus: the policy learns to
-/// avoid the goal (3.5% success here; on the gridworld benchmarks α then runs
-/// away to 10³–10⁴). The default (no entropy in the backup) keeps α at the
-/// scale of the Q differences (about 18 here) and solves the task.
+/// target entropy. Christodoulou's discrete SAC as published (entropy in
+/// the backup, squared critic loss) learns to avoid the goal: the entropy
+/// bonus per step soon outweighs reaching the goal, which ends the bonus
+/// (3.5% success here; on the gridworld benchmarks α then runs away to
+/// 10³–10⁴). The defaults (no entropy in the backup, Huber critic loss)
+/// keep α small and solve the task.
 #[test]
-fn default_discrete_sac_solves_a_large_terminal_reward_where_the_soft_backup_fails() {
+fn default_discrete_sac_solves_a_large_terminal_reward_where_the_published_one_fails() {
     let (mut sac, max_alpha) = train_grid(small_grid_config(), 150.0, 8_000);
     let success = grid_success(&mut sac, 200, 99);
     assert!(max_alpha < 30.0, "default: α reached {max_alpha}");
     assert!(success >= 0.9, "default: success rate {success}");
-    let soft = DiscreteSacConfig {
+    let published = DiscreteSacConfig {
         backup_entropy: true,
+        critic_huber_delta: f32::INFINITY,
         ..small_grid_config()
     };
-    let (mut sac, max_alpha) = train_grid(soft, 150.0, 8_000);
+    let (mut sac, max_alpha) = train_grid(published, 150.0, 8_000);
     let success = grid_success(&mut sac, 200, 99);
     assert!(
         success < 0.5,
-        "soft backup: success {success} (α reached {max_alpha})"
+        "published: success {success} (α reached {max_alpha})"
     );
 }
 

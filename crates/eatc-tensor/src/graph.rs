@@ -884,6 +884,19 @@ impl Graph {
         self.mean_all(s)
     }
 
+    /// Huber loss `mean(h(a − b))` with `h(d) = ½d²` for `|d| ≤ δ` and
+    /// `δ(|d| − ½δ)` beyond (PyTorch's `HuberLoss(delta)`) → `[1, 1]`. Its
+    /// gradient is the error clipped to `±δ`.
+    pub fn huber_loss(&mut self, a: Var, b: Var, delta: f32) -> Var {
+        let d = self.sub(a, b);
+        // With c = clamp(d, ±δ): c·(d − ½c) is ½d² inside and δ|d| − ½δ² outside.
+        let c = self.clamp(d, -delta, delta);
+        let half = self.mul_scalar(c, 0.5);
+        let r = self.sub(d, half);
+        let h = self.mul(c, r);
+        self.mean_all(h)
+    }
+
     /// Log-density of a diagonal Gaussian, summed over features:
     /// `Σ_j −½((x−μ)/σ)² − log σ − ½ log 2π` with `σ = exp(log_std)`,
     /// `[r, c] → [r, 1]`. `mean` and `log_std` broadcast against `x`.

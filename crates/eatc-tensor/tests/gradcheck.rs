@@ -367,6 +367,19 @@ fn sac_helpers() {
         input(&mut r, 4, 3, -1.0, 1.0, 0.0),
     ];
     check("mse_loss", &ins, |g, v| g.mse_loss(v[0], v[1]));
+    // differences up to 2 against δ = 0.5: both the square and the linear part
+    check("huber_loss", &ins, |g, v| g.huber_loss(v[0], v[1], 0.5));
+}
+
+#[test]
+fn huber_loss_values() {
+    let mut g = Graph::new(Threads::Single);
+    let a = g.constant(&[0.0, 0.0, 0.0, 0.0], 1, 4);
+    let b = g.constant(&[0.5, -0.5, 3.0, -2.0], 1, 4);
+    let l = g.huber_loss(a, b, 1.0);
+    // ½·0.25, ½·0.25, 1·(3 − ½), 1·(2 − ½), averaged
+    let want = (0.125 + 0.125 + 2.5 + 1.5) / 4.0;
+    assert!((g.scalar(l) - want).abs() < 1e-6, "{}", g.scalar(l));
 }
 
 #[test]
