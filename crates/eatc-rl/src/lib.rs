@@ -2,7 +2,9 @@
 //!
 //! The learners of EAT-C (SPEC §3, paper App. B), on `eatc-tensor`:
 //! continuous [`Sac`] (twin Q, tanh-squashed Gaussian actor, automatic
-//! entropy), [`DiscreteSac`] (Christodoulou 2019), [`A2c`] with Gaussian or
+//! entropy), [`DiscreteSac`] (Christodoulou 2019, by default without the
+//! entropy term in the critic target and with a Huber critic loss, which
+//! keep it stable on large terminal rewards), [`A2c`] with Gaussian or
 //! categorical policies (the environment generator), the goal-conditioned
 //! [`ReplayBuffer`], network builders ([`nets::GridNet`] for the gridworld
 //! architecture), checkpoints that resume exactly, and NaN guards.

@@ -375,14 +375,10 @@ fn play(args: &PlayArgs) -> Result<()> {
     }
 }
 
-fn git_revision() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+/// The git revision this binary was built from (`build.rs`), `-dirty` when
+/// tracked files differed from it, or `unknown` outside a git checkout.
+fn git_revision() -> &'static str {
+    env!("EATC_GIT_REVISION")
 }
 
 fn train_cmd(args: &TrainArgs) -> Result<()> {

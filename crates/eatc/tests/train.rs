@@ -89,6 +89,15 @@ fn smoke_run_writes_a_complete_run_folder() {
         cfg.contains("method = \"eatc\"") && cfg.contains("[planner]") && cfg.contains("[sac]"),
         "resolved config: {cfg}"
     );
+    // the revision the binary was built from (built inside this checkout)
+    let meta: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("meta.json")).unwrap()).unwrap();
+    let rev = meta["git_revision"].as_str().unwrap();
+    let hex = rev.trim_end_matches("-dirty");
+    assert!(
+        rev == "unknown" || (hex.len() == 40 && hex.chars().all(|c| c.is_ascii_hexdigit())),
+        "git_revision {rev}"
+    );
     let rows = metrics(&dir);
     assert!(rows.len() >= 2, "an evaluation at step 0 and at the end");
     let last = rows.last().unwrap();
