@@ -47,21 +47,22 @@ impl Agent for Greedy {
     }
 }
 
-#[test]
-fn planner_measured_cost_falls_on_a_gridworld_task() {
+/// One training run on suite `grid_seed` with planner weights from
+/// `planner_seed`: the bottom layer's mean measured cost over the first block
+/// of 10 tasks and over the last four of `LATER_BLOCKS` later blocks.
+const LATER_BLOCKS: usize = 12;
+
+fn cost_first_and_last(grid_seed: u64, planner_seed: u64) -> (f64, f64) {
     // one training task, practised repeatedly (as Alg. 3 does for n episodes).
-    // Suite seeds 3, 4 and 5 all pass; on seeds 6 and 7 the greedy controller
-    // cannot complete a key step from any side, every segment costs the
-    // failure cost and there is nothing for the planner to learn.
     let grid = GridConfig {
-        seed: 3,
+        seed: grid_seed,
         train_envs: 1,
         tasks_per_train_env: 1,
         ..GridConfig::default()
     };
     let env = GridEnv::new(TaskKind::Salad, grid).unwrap();
     let spec = env.spec().clone();
-    let mut rng = eatc_core::rng_from_seed(1);
+    let mut rng = eatc_core::rng_from_seed(planner_seed);
     let pcfg = PlannerConfig {
         lr: 3e-3,
         policy_steps: 2,
@@ -101,10 +102,41 @@ fn planner_measured_cost_falls_on_a_gridworld_task() {
         meas / n as f64
     };
     let first = block(&mut tr, 10);
-    let later: Vec<f64> = (0..7).map(|_| block(&mut tr, 10)).collect();
-    let last = later[4..].iter().sum::<f64>() / 3.0;
+    let later: Vec<f64> = (0..LATER_BLOCKS).map(|_| block(&mut tr, 10)).collect();
+    let last = later[LATER_BLOCKS - 4..].iter().sum::<f64>() / 4.0;
+    (first, last)
+}
+
+#[test]
+fn planner_measured_cost_falls_on_a_gridworld_task() {
+    // Suite seeds 3, 4 and 5 (on seeds 6 and 7 the greedy controller cannot
+    // complete a key step from any side, every segment costs the failure cost
+    // and there is nothing for the planner to learn), two planner
+    // initialisations each. One run is a few hundred REINFORCE steps on one
+    // task with a noisy signal, and a single run is at the mercy of the last
+    // bit of arithmetic (a wider SIMD summation order once turned the one
+    // run this test had, 836 -> 780, into 836 -> 960), so the check is on all
+    // six together: their summed cost must fall clearly. (These six runs
+    // also found the planner's mean running out of the goal box on two of
+    // them, to sub-goals like (94, -58) on a 12 x 12 grid; it is squashed
+    // into the box since.)
+    let mut ratios = Vec::new();
+    for grid_seed in [3, 4, 5] {
+        for planner_seed in [1, 2] {
+            let (first, last) = cost_first_and_last(grid_seed, planner_seed);
+            ratios.push((grid_seed, planner_seed, first, last, last / first));
+        }
+    }
+    let report: Vec<String> = ratios
+        .iter()
+        .map(|(g, p, f, l, r)| format!("suite {g} planner {p}: {f:.1} -> {l:.1} ({r:.3})"))
+        .collect();
+    let first: f64 = ratios.iter().map(|r| r.2).sum();
+    let last: f64 = ratios.iter().map(|r| r.3).sum();
+    let ratio = last / first;
     assert!(
-        last < 0.93 * first,
-        "bottom-layer measured cost {first:.1} -> {later:.1?}"
+        ratio < 0.93,
+        "bottom-layer measured cost, summed over the runs: {first:.0} -> {last:.0} ({ratio:.3})\n{}",
+        report.join("\n")
     );
 }

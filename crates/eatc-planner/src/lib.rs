@@ -6,9 +6,11 @@
 //! sub-goal tree (the tree itself is [`eatc_core::SubgoalTree`]).
 //!
 //! - **Policy**: a diagonal Gaussian over the midpoint in the goal space
-//!   normalised to `[−1, 1]`, with mean = midpoint of the two goals + an MLP
-//!   offset of (a, b, ctx) and a learned state-independent log-std; the
-//!   context (obstacle parameters) lets it plan around obstacles.
+//!   normalised to `[−1, 1]`, with mean = `tanh(atanh(midpoint of the two
+//!   goals) + an MLP offset of (a, b, ctx))` — the midpoint at zero offset,
+//!   and never outside the goal space — and a state-independent log-std;
+//!   the context (obstacle parameters) lets it plan around obstacles.
+//!   Sampled sub-goals are clamped to the goal space.
 //! - **Training**: REINFORCE on the midpoints of the previous episode, each
 //!   charged c(a, g) + c(g, b) by the trainer, with a running-mean baseline per
 //!   layer and batch-normalised advantages.

@@ -237,7 +237,9 @@ impl PathPlanner {
         for m in mids {
             self.features(&m.a, &m.b, &m.ctx, &mut x);
             for i in 0..gd {
-                mid.push(0.5 * (self.norm(i, m.a[i]) + self.norm(i, m.b[i])));
+                mid.push(pre_squash(
+                    0.5 * (self.norm(i, m.a[i]) + self.norm(i, m.b[i])),
+                ));
                 sample.push(self.norm(i, m.sample[i]));
             }
         }
@@ -248,7 +250,8 @@ impl PathPlanner {
             let xin = g.constant(&x, n, x.len() / n);
             let off = self.pi_net.forward(g, &self.pi, xin);
             let midv = g.constant(&mid, n, gd);
-            let mean = g.add(midv, off);
+            let pre = g.add(midv, off);
+            let mean = g.tanh(pre);
             let ls = if self.cfg.learn_log_std {
                 g.param(&self.pi, self.log_std)
             } else {
@@ -349,12 +352,14 @@ impl Planner for PathPlanner {
         let off = g.value(off).to_vec();
         let ls = self.clamped_log_std();
         for i in 0..gd {
-            let mean = 0.5 * (self.norm(i, a[i]) + self.norm(i, b[i])) + off[i];
+            let mid = pre_squash(0.5 * (self.norm(i, a[i]) + self.norm(i, b[i])));
+            let mean = (mid + off[i]).tanh();
             let z = match mode {
                 ActMode::Explore => rng.sample::<f32, _>(StandardNormal) * ls[i].exp(),
                 ActMode::Deterministic => 0.0,
             };
-            out[i] = self.denorm(i, mean + z);
+            // a sub-goal is a goal: it stays in the goal space
+            out[i] = self.denorm(i, (mean + z).clamp(-1.0, 1.0));
         }
         self.feats = x;
     }
@@ -387,6 +392,16 @@ impl Planner for PathPlanner {
         }
         Ok(stats)
     }
+}
+
+/// The policy's mean is `tanh(atanh(m̂) + offset)` in the normalised goal
+/// box, `m̂` the geometric midpoint: zero offset is the midpoint, and no
+/// offset takes the mean out of the box. (A plain `m̂ + offset` ran away
+/// outside the box on some seeds, where every sub-goal fails, every cost is
+/// the same and REINFORCE has no signal to come back.) `m̂` on the box's
+/// edge is pulled in by 1e-3 so that `atanh` stays finite.
+fn pre_squash(mid: f32) -> f32 {
+    mid.clamp(-0.999, 0.999).atanh()
 }
 
 /// The NaN/inf guard: a non-finite loss stops training with an error naming
