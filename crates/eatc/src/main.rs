@@ -282,15 +282,19 @@ fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
     let after = layers
         .last()
         .and_then(|k| state.last_theta.get(*k).cloned().flatten());
+    // A layer's θ was checked feasible from its sub-task's start state; from
+    // the task's own start (where the scene is drawn) it may not be (an
+    // obstacle moved onto a cell the agent had already left). Then only E_0
+    // is drawn, and the message says why.
+    let mut unfit = None;
     let previous_params = match (&after, &state.last_theta0) {
         (Some(theta), Some(theta0)) if theta != theta0 => {
             if env.set_params(theta) == eatc_core::Perturbation::RevertedInfeasible {
-                bail!(
-                    "{}: the recorded environment parameters do not fit task {task:?}",
-                    path.display()
-                );
+                unfit = layers.last().copied();
+                None
+            } else {
+                Some(theta0.clone())
             }
-            Some(theta0.clone())
         }
         _ => None,
     };
@@ -321,6 +325,12 @@ fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
             "wrote {} (the generator changed {moved} environment parameters in layer {}; E_0 outlined)",
             args.out.display(),
             layers.last().copied().unwrap_or(0)
+        );
+    } else if let Some(k) = unfit {
+        println!(
+            "wrote {} (the generator changed layer {k}'s environment, but that layout is \
+             infeasible from the task's start state, where the scene is drawn: E_0 shown)",
+            args.out.display()
         );
     } else {
         println!(

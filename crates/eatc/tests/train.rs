@@ -139,20 +139,47 @@ fn smoke_run_writes_a_complete_run_folder() {
         "{}",
         String::from_utf8_lossy(&deep.stderr)
     );
-    // the last episode's sub-goal tree drawn over its environment
+    // the last episode's sub-goal tree drawn over its environment, layer by
+    // layer: where the generator changed E_0, its changes over E_0's layout
+    // (which layers it changed is up to the run: a proposal may be a no-op or
+    // reverted as infeasible)
+    let state: Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("checkpoint/trainer.json")).unwrap(),
+    )
+    .unwrap();
+    let theta0 = &state["last_theta0"];
+    let layers = state["last_theta"]
+        .as_array()
+        .expect("last_theta per layer");
     let png = dir.with_extension("png");
-    let drawn = run(eatc().args([
-        "render",
-        &dir.display().to_string(),
-        "--layer",
-        "2",
-        "--out",
-        &png.display().to_string(),
-    ]));
-    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
-    // with the generator's obstacle changes of that layer over E_0's layout
-    let said = String::from_utf8_lossy(&drawn.stdout);
-    assert!(said.contains("the generator changed"), "{said}");
+    let mut drew_changes = 0;
+    for (k, theta) in layers.iter().enumerate() {
+        let drawn = run(eatc().args([
+            "render",
+            &dir.display().to_string(),
+            "--layer",
+            &k.to_string(),
+            "--out",
+            &png.display().to_string(),
+        ]));
+        assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+        let said = String::from_utf8_lossy(&drawn.stdout);
+        if theta.is_null() || theta == theta0 {
+            assert!(
+                said.contains("no generator changes recorded"),
+                "layer {k}: {said}"
+            );
+        } else if said.contains(&format!("parameters in layer {k}; E_0 outlined")) {
+            drew_changes += 1;
+        } else {
+            // changed, but not drawable from the task's start state
+            assert!(
+                said.contains("infeasible from the task's start"),
+                "layer {k}: {said}"
+            );
+        }
+    }
+    assert!(drew_changes > 0, "no layer drew the generator's changes");
     // a run folder is never overwritten without --force
     let again = eatc()
         .args(train_args("gridworld-hunting", &dir))
