@@ -604,13 +604,11 @@ fn literal(v: &toml::Value) -> Result<String> {
     Ok(match v {
         toml::Value::String(s) => toml::Value::String(s.clone()).to_string(),
         toml::Value::Integer(n) => n.to_string(),
-        toml::Value::Float(f) => {
-            if !f.is_finite() {
-                bail!("not a finite number");
-            }
-            let s = format!("{f:?}");
-            s
-        }
+        // TOML's spellings of the non-finite floats (`critic_huber_delta =
+        // inf` means "no Huber threshold")
+        toml::Value::Float(f) if f.is_nan() => "nan".into(),
+        toml::Value::Float(f) if f.is_infinite() => if *f > 0.0 { "inf" } else { "-inf" }.into(),
+        toml::Value::Float(f) => format!("{f:?}"),
         toml::Value::Boolean(b) => b.to_string(),
         toml::Value::Array(a) => {
             let parts: Vec<String> = a
@@ -856,6 +854,29 @@ fn parse_report(raw: &RawReport, methods: &[String], benchmarks: &[String]) -> R
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn override_literals_round_trip_through_toml() {
+        for (v, want) in [
+            (toml::Value::Float(f64::INFINITY), "inf"),
+            (toml::Value::Float(f64::NEG_INFINITY), "-inf"),
+            (toml::Value::Float(f64::NAN), "nan"),
+            (toml::Value::Float(0.25), "0.25"),
+            (toml::Value::Integer(3), "3"),
+            (toml::Value::String("a\"b".into()), "'a\"b'"),
+        ] {
+            let lit = literal(&v).unwrap();
+            assert_eq!(lit, want);
+            // what `eatc --set key=LIT` parses back
+            let back: toml::Table = format!("k = {lit}").parse().unwrap();
+            match (&back["k"], &v) {
+                (toml::Value::Float(a), toml::Value::Float(b)) => {
+                    assert!(a == b || (a.is_nan() && b.is_nan()), "{a} vs {b}")
+                }
+                (a, b) => assert_eq!(a, b),
+            }
+        }
+    }
 
     const GOOD: &str = r#"
 description = "test"
