@@ -85,6 +85,28 @@ pub(crate) fn gemm(
         Accum::Replace
     };
     matmul(d, beta, lhs.view(), rhs.view(), 1.0f32, par);
+    clear_upper_simd_state();
+}
+
+/// `vzeroupper` after faer's GEMM. Its AVX-512 micro-kernels (hand-written
+/// assembly in `private-gemm-x86`) return with the upper halves of the
+/// vector registers dirty; until they are cleared, every legacy-SSE
+/// instruction — all scalar `f32` code compiled for baseline x86-64, ours
+/// and libm's (`expf`, `log1pf`, `tanhf`) — runs many times slower. Measured:
+/// SAC's tanh-Gaussian head on 256 × 6 values took 1.37 ms after a GEMM
+/// against 0.11 ms without one, and 0.11–0.15 ms with this call
+/// (docs/PERFORMANCE.md, session 5). A no-op without AVX.
+#[inline]
+pub(crate) fn clear_upper_simd_state() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use faer::traits::pulp::x86::V3;
+        use std::sync::OnceLock;
+        static SIMD: OnceLock<Option<V3>> = OnceLock::new();
+        if let Some(simd) = SIMD.get_or_init(V3::try_new) {
+            simd.avx._mm256_zeroupper();
+        }
+    }
 }
 
 /// Numerically stable `log(1 + exp(x))`.
