@@ -118,7 +118,7 @@ fn planner_measured_cost_falls_on_a_gridworld_task() {
     // run this test had, 836 -> 780, into 836 -> 960), so the check is on all
     // six together: their summed cost must fall clearly. (These six runs
     // also found the planner's mean running out of the goal box on two of
-    // them, to sub-goals like (94, -58) on a 12 x 12 grid; it is squashed
+    // them, to sub-goals like (94, -58) on the 10 x 10 grid; it is squashed
     // into the box since.)
     let mut ratios = Vec::new();
     for grid_seed in [3, 4, 5] {

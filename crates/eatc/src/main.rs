@@ -283,7 +283,7 @@ fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
         .last()
         .and_then(|k| state.last_theta.get(*k).cloned().flatten());
     // A layer's θ was checked feasible from its sub-task's start state; from
-    // the task's own start (where the scene is drawn) it may not be (an
+    // the task's own start (where the scene is drawn) it may not be (say, an
     // obstacle moved onto a cell the agent had already left). Then only E_0
     // is drawn, and the message says why.
     let mut unfit = None;
