@@ -602,14 +602,12 @@ fn flatten(section: &str, prefix: &str, t: &toml::Table, out: &mut Vec<Override>
 /// A scalar or an array of scalars as a TOML literal.
 fn literal(v: &toml::Value) -> Result<String> {
     Ok(match v {
-        toml::Value::String(s) => toml::Value::String(s.clone()).to_string(),
-        toml::Value::Integer(n) => n.to_string(),
-        // TOML's spellings of the non-finite floats (`critic_huber_delta =
-        // inf` means "no Huber threshold")
-        toml::Value::Float(f) if f.is_nan() => "nan".into(),
-        toml::Value::Float(f) if f.is_infinite() => if *f > 0.0 { "inf" } else { "-inf" }.into(),
-        toml::Value::Float(f) => format!("{f:?}"),
-        toml::Value::Boolean(b) => b.to_string(),
+        // TOML's own spelling, which `--set` parses back (including `inf`
+        // and `nan`: `critic_huber_delta = inf` means "no Huber threshold")
+        toml::Value::String(_)
+        | toml::Value::Integer(_)
+        | toml::Value::Float(_)
+        | toml::Value::Boolean(_) => v.to_string(),
         toml::Value::Array(a) => {
             let parts: Vec<String> = a
                 .iter()
