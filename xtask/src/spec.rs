@@ -35,7 +35,7 @@ pub const LATER_METHODS: &[&str] = &[
 ];
 
 /// Presets of `eatc train --preset`.
-pub const PRESETS: &[&str] = &["smoke", "small", "paper"];
+pub const PRESETS: &[&str] = &["smoke", "small", "medium", "paper"];
 
 /// Whether `m` is a method name a sweep file may use.
 pub fn known_method(m: &str) -> bool {

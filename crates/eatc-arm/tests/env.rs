@@ -240,7 +240,9 @@ fn perturbation_is_clipped_per_eq5_and_within_bounds() {
                 assert!((a - want).abs() < 1e-6, "param {i}: {a} vs {want}");
             }
         }
-        Perturbation::RevertedInfeasible => assert_eq!(env.state().theta, before),
+        Perturbation::RevertedInfeasible | Perturbation::RevertedProtected => {
+            assert_eq!(env.state().theta, before)
+        }
     }
     // a zero change is always feasible on a feasible task
     let saved = env.save_state();

@@ -149,7 +149,9 @@ fn task_params_out_of_bounds_are_clipped() {
                     assert!(space.contains(&back));
                     clipped += 1;
                 }
-                Perturbation::RevertedInfeasible => assert_eq!(env.save_state(), before),
+                Perturbation::RevertedInfeasible | Perturbation::RevertedProtected => {
+                    assert_eq!(env.save_state(), before)
+                }
             }
         }
     }

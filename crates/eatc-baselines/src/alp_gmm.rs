@@ -407,7 +407,7 @@ impl AlpGmm {
         theta: &[f32],
         task: &[f32],
     ) -> Perturbation {
-        use Perturbation::{Accepted, RevertedInfeasible};
+        use Perturbation::Accepted;
         if !self.control_all {
             return env.set_params(theta);
         }
@@ -420,25 +420,27 @@ impl AlpGmm {
                 tracing::warn!("alp_gmm: could not restore the original {what}");
             }
         };
+        // set_params / set_task_params never protect points: anything but
+        // Accepted is a rejection
         match env.set_params(theta) {
             Accepted => match env.set_task_params(task) {
                 Accepted => Accepted,
-                RevertedInfeasible => {
+                rejected => {
                     let r = env.set_params(&theta0);
                     undo("θ", r);
-                    RevertedInfeasible
+                    rejected
                 }
             },
-            RevertedInfeasible => match env.set_task_params(task) {
-                RevertedInfeasible => RevertedInfeasible,
+            rejected => match env.set_task_params(task) {
                 Accepted => match env.set_params(theta) {
                     Accepted => Accepted,
-                    RevertedInfeasible => {
+                    rejected => {
                         let r = env.set_task_params(&task0);
                         undo("task", r);
-                        RevertedInfeasible
+                        rejected
                     }
                 },
+                _ => rejected,
             },
         }
     }
@@ -748,7 +750,7 @@ mod tests {
             assert!(pending.iter().all(|v| (0.0..=1.0).contains(v)));
             match out {
                 Some(Perturbation::Accepted) => accepted += 1,
-                Some(Perturbation::RevertedInfeasible) => {
+                Some(Perturbation::RevertedInfeasible | Perturbation::RevertedProtected) => {
                     assert_eq!(theta, before, "a rejected θ leaves the environment")
                 }
                 None => panic!("ALP-GMM always proposes"),

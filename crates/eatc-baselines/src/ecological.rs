@@ -36,7 +36,7 @@
 //! ```
 
 use eatc_core::trainer::{
-    evaluate_with, flat_episode, load_json, load_part, run_subtask, save_json, save_part,
+    evaluate_with, flat_episode, load_json, load_part, run_subtask, save_json, save_part, Subtask,
     subtask_budget, Counters, EvalReport, Strategy, TaskReport, TrainerConfig,
 };
 use eatc_core::{
@@ -217,11 +217,14 @@ where
                     &mut self.env,
                     &mut self.agent,
                     &mut self.state.rng,
-                    &target,
-                    true,
-                    chunk,
-                    0,
-                    true,
+                    &Subtask {
+                        goal: &target,
+                        target: true,
+                        next_goal: None,
+                        budget: chunk,
+                        layer: 0,
+                        learn: Some(self.trainer.storage()),
+                    },
                     &mut |_| {},
                 );
                 steps += r.steps;
@@ -284,7 +287,7 @@ where
         let report = evaluate_with(suite, self.seed, tasks, |task, rng| {
             let mut obs = vec![0.0; env.spec().observation.flat_dim()];
             env.reset(task, rng, &mut obs);
-            Ok(flat_episode(env, agent, rng, false, &mut |_| {}))
+            Ok(flat_episode(env, agent, rng, None, &mut |_| {}))
         });
         // evaluation must not end the life in progress
         self.env.restore_state(&saved);

@@ -20,7 +20,8 @@
 //! replaced by the goal it did achieve. See `docs/baselines/hrl-vds.md`.
 
 use eatc_core::trainer::{
-    agent_input, evaluate_with, load_json, load_part, run_subtask, save_json, save_part,
+    agent_input, evaluate_with, load_json, load_part, run_subtask, save_json, save_part, Storage,
+    Subtask,
     subtask_budget, Counters, EvalEpisode, EvalReport, Strategy, TaskReport, TrainerConfig,
 };
 use eatc_core::{
@@ -266,7 +267,7 @@ fn episode<E, H, A>(
     low: &mut A,
     rng: &mut Rng,
     cfg: &HrlConfig,
-    learn: bool,
+    learn: Option<Storage>,
 ) -> EpisodeLog
 where
     E: GoalEnv + ?Sized,
@@ -278,13 +279,14 @@ where
     let (eps, horizon) = (spec.goal_tolerance, spec.horizon);
     let c = cfg.subgoal_period.steps(spec);
     let goal_space = spec.goal.clone();
-    let mode = if learn {
+    let mode = if learn.is_some() {
         ActMode::Explore
     } else {
         ActMode::Deterministic
     };
-    // the flat method's per-phase budget; evaluation gives the last phase the
-    // rest of the horizon (as `flat_episode` and the EAT-C test protocol do)
+    // the flat method's per-phase budget; evaluation gives every phase the
+    // rest of the horizon (as `flat_episode` and the EAT-C test protocol do:
+    // never run ahead of the environment's phase)
     let budget = subtask_budget(env, 0);
     let phases = env.phases();
     let mut obs = vec![0.0; od];
@@ -301,7 +303,7 @@ where
             continue;
         }
         env.phase_endpoints(p, &mut start, &mut target);
-        let phase_budget = if !learn && p + 1 == phases {
+        let phase_budget = if learn.is_none() {
             horizon
         } else {
             budget
@@ -329,11 +331,14 @@ where
                 env,
                 low,
                 rng,
-                &g,
-                aim_target,
-                k,
-                cfg.subgoal_reward_layer,
-                learn,
+                &Subtask {
+                    goal: &g,
+                    target: aim_target,
+                    next_goal: None,
+                    budget: k,
+                    layer: cfg.subgoal_reward_layer,
+                    learn,
+                },
                 &mut |t: &Transition<'_>| last_terminated = t.terminated,
             );
             used += r.steps;
@@ -348,7 +353,7 @@ where
                 r.reached && !advanced
             };
             log.subtasks_reached += reached as u64;
-            if learn {
+            if let Some(store) = learn {
                 // the achieved goal of this phase at the end of the sub-task;
                 // once the phase advanced the environment reports the next
                 // phase's achieved goal, and this phase's ended at its target
@@ -363,7 +368,8 @@ where
                     label.copy_from_slice(&g);
                 }
                 goal_space.clip(&mut label);
-                let reward = r.reward + if advanced { env.subgoal_reward(0) } else { 0.0 };
+                let reward = store.reward_scale
+                    * (r.reward + if advanced { env.subgoal_reward(0) } else { 0.0 });
                 env.observe(&mut obs);
                 env.achieved_goal(&mut achieved);
                 agent_input(&obs, &target, &achieved, &mut s2);
@@ -439,7 +445,7 @@ where
                 &mut self.low,
                 &mut self.state.rng,
                 &self.cfg,
-                true,
+                Some(self.trainer.storage()),
             );
             solved = log.success;
             self.state.env_steps += log.steps as u64;
@@ -472,7 +478,7 @@ where
         let (env, high, low, cfg) = (&mut self.env, &mut self.high, &mut self.low, &self.cfg);
         evaluate_with(suite, self.seed, tasks, |task, rng| {
             env.reset(task, rng, &mut obs);
-            let log = episode(env, high, low, rng, cfg, false);
+            let log = episode(env, high, low, rng, cfg, None);
             Ok(EvalEpisode {
                 success: log.success,
                 ret: log.ret,

@@ -331,7 +331,7 @@ where
             let before = env.save_state();
             match env.perturb(&b) {
                 Perturbation::Accepted => accepted += 1,
-                Perturbation::RevertedInfeasible => {
+                Perturbation::RevertedInfeasible | Perturbation::RevertedProtected => {
                     if env.save_state() != before {
                         return Err(ConformanceError::Contract {
                             env: spec.name.clone(),

@@ -171,9 +171,26 @@ pub trait GoalEnv: Env {
     fn goal_distance(&self, a: &[f32], b: &[f32]) -> f32 {
         euclidean(a, b)
     }
+    /// Whether the agent, with achieved goal `achieved`, has reached the
+    /// interior sub-goal `goal` in its current state. Default: `d(achieved,
+    /// goal) <= ε`. An environment whose phases need more than a position
+    /// overrides it — the gridworld also requires the object the current phase
+    /// must carry (docs/benchmarks/gridworld.md), so walking to a sub-goal cell
+    /// after dropping the wood is no success.
+    fn subgoal_reached(&self, achieved: &[f32], goal: &[f32]) -> bool {
+        self.goal_distance(achieved, goal) <= self.spec().goal_tolerance
+    }
     /// Reward for reaching a sub-goal of layer `layer` (paper: 150 / 2^k).
     fn subgoal_reward(&self, layer: usize) -> f32 {
         150.0 / (1u64 << layer.min(62)) as f32
+    }
+    /// The part of the environment's own reward paid on the step that solves
+    /// the task (pusher and arm: 150). On that step the trainer adds only what
+    /// the layer's sub-goal reward exceeds it by, so the final success is paid
+    /// once: `max(success_reward, subgoal_reward(k))`, never their sum.
+    /// Default: 0 (the environment pays nothing for success itself).
+    fn success_reward(&self) -> f32 {
+        0.0
     }
     /// Whether the last step ended in a collision (the arm's collision-rate
     /// metric, paper Table 1). Default: never.
@@ -202,6 +219,9 @@ pub enum Perturbation {
     Accepted,
     /// The change made the environment infeasible and was reverted.
     RevertedInfeasible,
+    /// The change would have covered a protected point (a pending sub-goal or
+    /// the neighbourhood of an object the task needs) and was reverted.
+    RevertedProtected,
 }
 
 /// An environment an environment generator can perturb (paper §3.2.2, Eq. 5).
@@ -217,6 +237,17 @@ pub trait Perturbable: GoalEnv {
     /// Clip `b` per Eq. 5, apply it, check feasibility; revert and report if
     /// infeasible. Never leaves an infeasible environment in place.
     fn perturb(&mut self, b: &[f32]) -> Perturbation;
+    /// [`Perturbable::perturb`], refusing (and reverting) a change that would
+    /// make any point of `protected` unreachable: `protected` holds goal-space
+    /// points back to back (length a multiple of the goal dimension) — the
+    /// trainer passes the sub-goals of the layer still ahead of the agent. An
+    /// environment also protects what its task needs (the gridworld: the cells
+    /// around the key objects). Default: no protection beyond `perturb`'s own
+    /// feasibility check.
+    fn perturb_protecting(&mut self, b: &[f32], protected: &[f32]) -> Perturbation {
+        let _ = protected;
+        self.perturb(b)
+    }
     /// The current environment parameters θ (flat, as [`EnvParams::params`]
     /// writes them), so the trainer can record what the generator changed for
     /// `eatc render` (paper Fig. 5/9); `None` when not exposed. Default: `None`.

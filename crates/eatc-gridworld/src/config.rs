@@ -1,5 +1,6 @@
 //! The three tasks and the configuration of a gridworld suite.
 
+use crate::cell::Cell;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -47,6 +48,20 @@ impl TaskKind {
             (TaskKind::Salad, 0) => "pick up the lettuce",
             (TaskKind::Salad, 1) => "place the lettuce on the tomato (make a salad)",
             (TaskKind::Salad, _) => "place the salad on the plate (deliver it)",
+        }
+    }
+
+    /// What the agent must carry while it pursues the sub-goals of phase
+    /// `phase` (the object that the phase's key step places): hunting and
+    /// salad carry the wood / lettuce in phase 1 and the axe / salad in phase
+    /// 2; nothing is required in phase 0 and in scavenging.
+    pub const fn carried_in_phase(self, phase: usize) -> Option<Cell> {
+        match (self, phase) {
+            (TaskKind::Hunting, 1) => Some(Cell::Wood),
+            (TaskKind::Hunting, 2) => Some(Cell::Axe),
+            (TaskKind::Salad, 1) => Some(Cell::Lettuce),
+            (TaskKind::Salad, 2) => Some(Cell::Salad),
+            _ => None,
         }
     }
 

@@ -23,6 +23,9 @@ pub struct PerturbStats {
     pub accepted: u64,
     /// Proposals reverted by the feasibility check.
     pub reverted: u64,
+    /// Proposals reverted because a pending sub-goal would have become
+    /// unreachable ([`eatc_core::Perturbable::perturb_protecting`]).
+    pub protected: u64,
 }
 
 /// One of the three gridworld tasks with its seeded suite of 250 training and
@@ -232,6 +235,18 @@ impl GoalEnv for GridEnv {
                     f32::from(u8::from(matches!(c, Cell::Wall | Cell::Tree | Cell::Stone)));
             }
         }
+    }
+
+    /// The agent stands on the sub-goal's cell **and** carries what the
+    /// current phase needs ([`TaskKind::carried_in_phase`]): in phase 1 of
+    /// hunting the wood, in phase 2 the axe. A sub-goal walked to after
+    /// dropping (placing) the object on the floor is not reached.
+    fn subgoal_reached(&self, achieved: &[f32], goal: &[f32]) -> bool {
+        let carries = match self.kind.carried_in_phase(self.phase()) {
+            Some(item) => self.state.inventory == item,
+            None => true,
+        };
+        carries && self.goal_distance(achieved, goal) <= self.spec.goal_tolerance
     }
 
     /// Clip into `[0, 9]²`, round to a cell, and move to the nearest empty

@@ -14,9 +14,9 @@
 //! **θ.** The cells of all movable obstacles, `(x_0, y_0, x_1, y_1, ...)`, trees
 //! first, each coordinate in `[1, 8]` (the interior).
 
-use crate::cell::{Cell, Dir, Pos};
+use crate::cell::{Cell, Dir, Pos, SIZE};
 use crate::env::GridEnv;
-use crate::feasibility::feasible;
+use crate::feasibility::{feasible, reach, walkable};
 use crate::state::{MAX_OBSTACLES, OBS_DIM};
 use eatc_core::{EnvParams, Perturbable, Perturbation, Space};
 
@@ -96,11 +96,32 @@ impl Perturbable for GridEnv {
     }
 
     fn perturb(&mut self, b: &[f32]) -> Perturbation {
+        self.perturb_protecting(b, &[])
+    }
+
+    /// Also reverts ([`Perturbation::RevertedProtected`]) a change after
+    /// which a protected cell — a pending sub-goal, given as `(x, y)` pairs
+    /// — could no longer be walked to from the agent. Protected points that
+    /// are not floor (a phase target is its object's cell) are covered by the
+    /// feasibility check, which keeps a reachable neighbour of every object
+    /// the task needs.
+    fn perturb_protecting(&mut self, b: &[f32], protected: &[f32]) -> Perturbation {
         let mut v = [b[0]];
         self.perturbation_space.clip(&mut v);
         let code = if v[0].is_nan() { 0 } else { v[0] as usize };
         let digits = eg_digits(code);
         let sel = self.eg_selection();
+        // floor cells that must stay reachable
+        let mut keep = 0u128;
+        for g in protected.chunks_exact(2) {
+            let (x, y) = (g[0].round(), g[1].round());
+            if (0.0..SIZE as f32).contains(&x) && (0.0..SIZE as f32).contains(&y) {
+                let p = Pos::new(x as u8, y as u8);
+                if self.state.grid[p.index()] == Cell::Empty {
+                    keep |= 1u128 << p.index();
+                }
+            }
+        }
         let mut moved = [(0usize, Pos::new(0, 0), Pos::new(0, 0)); EG_OBSTACLES];
         let mut n = 0;
         for (digit, k) in digits.iter().zip(sel) {
@@ -123,11 +144,25 @@ impl Perturbable for GridEnv {
             moved[n] = (k, from, to);
             n += 1;
         }
-        if n > 0 && !feasible(&self.state.grid, self.state.agent, self.kind) {
+        if n == 0 {
+            self.stats.accepted += 1;
+            return Perturbation::Accepted;
+        }
+        if !feasible(&self.state.grid, self.state.agent, self.kind) {
             self.undo(&moved[..n]);
             self.stats.reverted += 1;
             tracing::trace!(code, "EG proposal reverted: infeasible");
             return Perturbation::RevertedInfeasible;
+        }
+        if keep != 0 {
+            let a = self.state.agent;
+            let r = reach(a, walkable(&self.state.grid) | 1u128 << a.index());
+            if keep & !r != 0 {
+                self.undo(&moved[..n]);
+                self.stats.protected += 1;
+                tracing::trace!(code, "EG proposal reverted: covers a pending sub-goal");
+                return Perturbation::RevertedProtected;
+            }
         }
         self.stats.accepted += 1;
         Perturbation::Accepted

@@ -347,7 +347,7 @@ fn perturbations_respect_bounds_and_feasibility() {
             let after = env.obstacles().to_vec();
             match result {
                 Perturbation::Accepted => accepted += 1,
-                Perturbation::RevertedInfeasible => {
+                Perturbation::RevertedInfeasible | Perturbation::RevertedProtected => {
                     reverted += 1;
                     assert_eq!(before, after);
                 }

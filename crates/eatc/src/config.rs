@@ -25,6 +25,10 @@ pub enum Preset {
     Smoke,
     /// Minutes on 2 cores: the README's main command and docs/RESULTS.md.
     Small,
+    /// The small learners for 1M environment steps, evaluated every 50k steps
+    /// on 100 tasks per split (about 20 minutes a run on one core): the
+    /// preset of the Table 2 comparison in docs/RESULTS.md.
+    Medium,
     /// The paper's budgets and network sizes (hours to days; for a cluster).
     Paper,
 }
@@ -35,6 +39,7 @@ impl Preset {
         match self {
             Preset::Smoke => "smoke",
             Preset::Small => "small",
+            Preset::Medium => "medium",
             Preset::Paper => "paper",
         }
     }
@@ -108,7 +113,12 @@ impl Default for RunConfig {
             trainer: TrainerConfig::default(),
             sac: SacConfig::default(),
             discrete_sac: DiscreteSacConfig {
-                grid_net: Some(GridNetConfig::default()),
+                // the view encoder reads the gridworld's egocentric one-hot
+                // view; the rest of the input goes to the inventory encoder
+                grid_net: Some(GridNetConfig {
+                    view_dim: eatc_gridworld::VIEW_LEN,
+                    ..GridNetConfig::default()
+                }),
                 ..DiscreteSacConfig::default()
             },
             planner: PlannerConfig::default(),
@@ -126,6 +136,18 @@ impl Default for RunConfig {
 }
 
 impl RunConfig {
+    /// The defaults with `preset` applied for environment `env` (a
+    /// registered name): as [`RunConfig::preset`], and the paper preset gives
+    /// the gridworld tasks the paper's 10M steps (App. B) instead of 1M.
+    pub fn preset_for_env(preset: Preset, env: &str) -> Self {
+        let mut c = RunConfig::preset(preset);
+        c.run.env = env.to_string();
+        if preset == Preset::Paper && env.starts_with("gridworld") {
+            c.trainer.total_env_steps = 10_000_000;
+        }
+        c
+    }
+
     /// The defaults with `preset` applied.
     pub fn preset(preset: Preset) -> Self {
         let mut c = RunConfig::default();
@@ -137,6 +159,14 @@ impl RunConfig {
                 t.eval_every = 20_000;
                 t.eval_tasks = 30;
                 t.checkpoint_every = 50_000;
+            }
+            Preset::Medium => {
+                t.total_env_steps = 1_000_000;
+                t.eval_every = 50_000;
+                t.eval_tasks = 100;
+                t.checkpoint_every = 50_000;
+                t.depth = 2;
+                c.shrink_learners(128, 128, 500, 500_000, 64);
             }
             Preset::Small => {
                 t.total_env_steps = 30_000;

@@ -408,8 +408,7 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
                 EnvName::known()
             );
         };
-        let mut base = config::RunConfig::preset(args.preset);
-        base.run.env = env.as_str().to_string();
+        let base = config::RunConfig::preset_for_env(args.preset, env.as_str());
         let mut cfg = overrides::resolve(&base, args.config.as_deref(), &args.set)?;
         cfg.run.env = env.as_str().to_string();
         if let Some(m) = args.method {

@@ -6,7 +6,7 @@ use crate::config::RunConfig;
 use crate::registry::EnvName;
 use crate::run_dir::RunDir;
 use crate::train::{self, LoopState, Summary};
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use eatc_baselines::alp_gmm::AlpGmm;
 use eatc_baselines::ecological::Ecological;
 use eatc_baselines::hrl::Hrl;
@@ -57,12 +57,18 @@ pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
         EnvName::GridworldHunting | EnvName::GridworldScavenging | EnvName::GridworldSalad => {
             let kind = name.grid_kind().expect("a gridworld name");
             let env = eatc_gridworld::GridEnv::new(kind, cfg.gridworld.clone())?;
-            let mut sac_cfg = cfg.discrete_sac.clone();
-            if let Some(g) = sac_cfg.grid_net.as_mut() {
+            let sac_cfg = cfg.discrete_sac.clone();
+            if let Some(g) = &sac_cfg.grid_net {
                 // the view encoder reads the egocentric one-hot view; the rest
                 // (inventory, facing, progress, sub-goal features) goes to the
                 // inventory encoder
-                g.view_dim = eatc_gridworld::VIEW_LEN;
+                if g.view_dim != eatc_gridworld::VIEW_LEN {
+                    bail!(
+                        "discrete_sac.grid_net.view_dim = {}: the gridworld's view has {} values",
+                        g.view_dim,
+                        eatc_gridworld::VIEW_LEN
+                    );
+                }
             }
             let n = env
                 .spec()

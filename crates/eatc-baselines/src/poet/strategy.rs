@@ -218,7 +218,7 @@ fn score_agent<E: EnvParams + eatc_core::GoalEnv, A: Agent>(
         if !applied {
             continue;
         }
-        let ep = flat_episode(env, agent, rng, false, &mut |_| {});
+        let ep = flat_episode(env, agent, rng, None, &mut |_| {});
         steps += ep.steps as u64;
         sum += episode_score(env, &ep);
         n += 1;
@@ -424,7 +424,7 @@ where
             &mut self.env,
             &mut self.agents[i],
             &mut self.state.rng,
-            true,
+            Some(self.trainer.storage()),
             &mut |_| {},
         );
         let score = episode_score(&self.env, &ep);
@@ -714,7 +714,7 @@ where
         evaluate_with(suite, self.seed, tasks, |task, rng| {
             let mut obs = vec![0.0; od];
             env.reset(task, rng, &mut obs);
-            Ok(flat_episode(env, agent, rng, false, &mut |_| {}))
+            Ok(flat_episode(env, agent, rng, None, &mut |_| {}))
         })
     }
 

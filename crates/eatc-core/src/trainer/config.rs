@@ -117,6 +117,32 @@ impl std::fmt::Display for Method {
     }
 }
 
+/// The environment generator's reward r_e for one sub-task (paper §3.2.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GeneratorReward {
+    /// The paper's: −1 when the agent completes the sub-task, else 0.
+    Completion,
+    /// −(1 − τ/τ_budget) when the agent completes it in τ steps, else 0: the
+    /// paper's reward graded by how long the agent took, so a generator that
+    /// slows the agent down (an obstacle between agent and sub-goal) is told
+    /// so before it can make the agent fail. Default (docs/DECISIONS.md).
+    TimeCost,
+}
+
+impl GeneratorReward {
+    /// r_e of a sub-task that was `reached` after `steps` of `budget` steps.
+    pub fn of(self, reached: bool, steps: usize, budget: usize) -> f32 {
+        match (self, reached) {
+            (_, false) => 0.0,
+            (GeneratorReward::Completion, true) => -1.0,
+            (GeneratorReward::TimeCost, true) => {
+                -(1.0 - steps as f32 / budget.max(1) as f32).clamp(0.0, 1.0)
+            }
+        }
+    }
+}
+
 /// Trainer settings. Every field has the paper's value (or the documented
 /// choice where the paper is silent) as its default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -146,6 +172,18 @@ pub struct TrainerConfig {
     pub checkpoint_every: u64,
     /// Capacity of the planner's data set D_p (oldest dropped first).
     pub planner_data_capacity: usize,
+    /// Factor on every reward the agent stores (environment reward plus
+    /// sub-goal reward). Default `1/150`: the paper's 150 becomes 1, so a
+    /// critic's targets are of order 1 and a Huber loss with δ = 1 (discrete
+    /// SAC's default) stays quadratic on the informative transitions instead of
+    /// clipping every one of them (docs/DECISIONS.md). Logged returns are
+    /// unscaled.
+    pub reward_scale: f32,
+    /// The generator's reward. Default `time-cost`.
+    pub generator_reward: GeneratorReward,
+    /// Hindsight relabels per stored transition ("future" strategy): 0 = off.
+    /// Default 0; see docs/DECISIONS.md for the per-benchmark choice.
+    pub hindsight: usize,
 }
 
 impl Default for TrainerConfig {
@@ -162,6 +200,9 @@ impl Default for TrainerConfig {
             eval_tasks: 20,
             checkpoint_every: 50_000,
             planner_data_capacity: 20_000,
+            reward_scale: 1.0 / 150.0,
+            generator_reward: GeneratorReward::TimeCost,
+            hindsight: 0,
         }
     }
 }
@@ -173,6 +214,14 @@ impl TrainerConfig {
             self.depth
         } else {
             0
+        }
+    }
+
+    /// How learning rollouts store transitions under this config.
+    pub fn storage(&self) -> super::Storage {
+        super::Storage {
+            reward_scale: self.reward_scale,
+            hindsight: self.hindsight,
         }
     }
 
@@ -198,6 +247,18 @@ impl TrainerConfig {
         }
         if self.eval_every == 0 || self.checkpoint_every == 0 {
             return Err("trainer.eval_every and trainer.checkpoint_every must be > 0".into());
+        }
+        if !(self.reward_scale.is_finite() && self.reward_scale > 0.0) {
+            return Err(format!(
+                "trainer.reward_scale = {} (finite, > 0)",
+                self.reward_scale
+            ));
+        }
+        if self.hindsight > 64 {
+            return Err(format!(
+                "trainer.hindsight = {} (at most 64 relabels per transition)",
+                self.hindsight
+            ));
         }
         if self.planner_data_capacity == 0 {
             return Err("trainer.planner_data_capacity = 0 (at least 1)".into());

@@ -57,33 +57,22 @@ where
         items
     }
 
-    /// Run the agent toward `goal` for up to `budget` steps (see
-    /// [`super::run_subtask`]); training steps are counted and shown to the teacher.
-    pub(super) fn run_subtask(
-        &mut self,
-        goal: &[f32],
-        target: bool,
-        budget: usize,
-        layer: usize,
-        learn: bool,
-    ) -> SubtaskResult {
+    /// Run the agent on `task` (see [`super::run_subtask`]); training steps
+    /// are counted and shown to the teacher.
+    pub(super) fn run_subtask(&mut self, task: &super::Subtask<'_>) -> SubtaskResult {
         let teacher = &mut self.teacher;
         let r = super::run_subtask(
             &mut self.env,
             &mut self.agent,
             &mut self.state.rng,
-            goal,
-            target,
-            budget,
-            layer,
-            learn,
+            task,
             &mut |t| {
                 if let Some(tc) = teacher.as_mut() {
                     tc.observe(t);
                 }
             },
         );
-        if learn {
+        if task.learn.is_some() {
             self.state.env_steps += r.steps as u64;
         }
         r
@@ -238,6 +227,7 @@ where
         let pdim = self.env.perturbation_obs_dim();
         let mut s_e = vec![0.0; super::generator_state_dim(&self.env)];
         let mut b = vec![0.0; self.env.perturbation_space().flat_dim()];
+        let mut protected = Vec::new();
         let mut replans = 0;
         let mut layer_steps = 0usize;
         let phases = trees.len();
@@ -272,12 +262,32 @@ where
                     self.generator
                         .propose(&s_e, ActMode::Explore, &mut self.state.rng, &mut b);
                     self.state.counters.proposals += 1;
-                    if self.env.perturb(&b) == Perturbation::RevertedInfeasible {
-                        self.state.counters.infeasible += 1;
+                    // the sub-goals still ahead in this layer must stay reachable
+                    protected.clear();
+                    for it in &seq[idx..] {
+                        protected.extend_from_slice(&it.goal);
+                    }
+                    match self.env.perturb_protecting(&b, &protected) {
+                        Perturbation::Accepted => {}
+                        Perturbation::RevertedInfeasible => self.state.counters.infeasible += 1,
+                        Perturbation::RevertedProtected => self.state.counters.protected += 1,
                     }
                 }
                 let item = seq[idx].clone();
-                let r = self.run_subtask(&item.goal, item.target, budget, k, true);
+                // a key step with a task going on bootstraps into the next goal
+                let next_goal = match seq.get(idx + 1) {
+                    Some(next) if item.target => Some(next.goal.as_slice()),
+                    _ => None,
+                };
+                let storage = self.cfg.storage();
+                let r = self.run_subtask(&super::Subtask {
+                    goal: &item.goal,
+                    target: item.target,
+                    next_goal,
+                    budget,
+                    layer: k,
+                    learn: Some(storage),
+                });
                 layer_steps += r.steps;
                 ret += r.reward;
                 let cost = if r.reached {
@@ -299,7 +309,7 @@ where
                 if r.reached {
                     self.state.counters.subtasks_reached += 1;
                 }
-                let r_e = if r.reached { -1.0 } else { 0.0 };
+                let r_e = self.cfg.generator_reward.of(r.reached, r.steps, budget);
                 eg_return += r_e as f64;
                 pending_eg = Some(r_e);
                 prev.copy_from_slice(&item.goal);

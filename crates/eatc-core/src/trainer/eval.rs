@@ -1,7 +1,9 @@
-//! The test protocol (paper §5, App. C; SPEC §2): no generator, no learning; the
+//! The test protocol (paper §5, App. C): no generator, no learning; the
 //! planner builds each phase's tree deterministically and the agent follows the
-//! bottom layer with deterministic actions, moving on when a sub-goal is reached
-//! or its budget is spent; success is the task's own success within the horizon.
+//! bottom layer with deterministic actions, moving on from an interior sub-goal
+//! when it is reached or its budget is spent, and pursuing each phase target
+//! until the environment advances the phase (never running ahead of it);
+//! success is the task's own success within the horizon.
 
 use super::{subtask_budget, Trainer};
 use crate::{
@@ -171,45 +173,35 @@ where
         }
         let seq = Self::layer_items(&trees, depth);
         let budget = subtask_budget(&self.env, depth);
-        let (mut ret, mut steps) = (0.0f32, 0usize);
-        for (idx, item) in seq.iter().enumerate() {
+        let mut ep = EvalEpisode::default();
+        for item in &seq {
             if self.env.phase() > item.phase {
-                continue;
+                continue; // the phase is done: its remaining sub-goals are moot
             }
-            // the final sub-goal keeps the rest of the horizon
-            let b = if idx + 1 == seq.len() {
-                spec.horizon
-            } else {
-                budget
-            };
-            let r = self.run_subtask(&item.goal, item.target, b, depth, false);
-            ret += r.reward;
-            steps += r.steps;
+            // an interior sub-goal that times out is skipped; the phase target
+            // (the key step) is pursued until the environment advances the
+            // phase or the horizon ends it, so the agent is never sent on to
+            // the next phase's sub-goals while the environment still waits
+            let b = if item.target { spec.horizon } else { budget };
+            let r = self.run_subtask(&super::Subtask {
+                goal: &item.goal,
+                target: item.target,
+                next_goal: None,
+                budget: b,
+                layer: depth,
+                learn: None,
+            });
+            ep.ret += r.reward;
+            ep.steps += r.steps;
+            ep.collided |= r.collided;
             if r.solved {
-                return Ok(EvalEpisode {
-                    success: true,
-                    ret,
-                    collided: false,
-                    steps,
-                    progress: 0.0,
-                });
+                ep.success = true;
+                break;
             }
-            if r.env_ended {
-                return Ok(EvalEpisode {
-                    success: false,
-                    ret,
-                    collided: r.collided,
-                    steps,
-                    progress: 0.0,
-                });
+            if r.env_ended || (item.target && !r.reached) {
+                break;
             }
         }
-        Ok(EvalEpisode {
-            success: false,
-            ret,
-            collided: false,
-            steps,
-            progress: 0.0,
-        })
+        Ok(ep)
     }
 }

@@ -26,9 +26,9 @@ mod teacher;
 #[cfg(test)]
 mod tests;
 
-pub use config::{Method, TrainerConfig};
+pub use config::{GeneratorReward, Method, TrainerConfig};
 pub use eval::{eval_rng, evaluate_with, EvalEpisode, EvalReport, SplitReport};
-pub use rollout::{flat_episode, run_subtask, SubtaskResult};
+pub use rollout::{flat_episode, run_subtask, Storage, Subtask, SubtaskResult};
 pub use strategy::{load_json, load_part, save_json, save_part, Strategy};
 pub use teacher::{EpisodeOutcome, Teacher};
 
@@ -80,6 +80,14 @@ pub struct Counters {
     pub proposals: u64,
     /// Proposals reverted as infeasible (paper Table 9).
     pub infeasible: u64,
+    /// Proposals reverted because they would have covered a pending
+    /// sub-goal or a key object's neighbourhood.
+    #[serde(default)]
+    pub protected: u64,
+    /// Tasks sampled since the start of the run (a snapshot taken by
+    /// [`Trainer::take_counters`]): how many layouts the agent has seen.
+    #[serde(default)]
+    pub tasks_seen: u64,
     /// REACH re-plans.
     pub replans: u64,
     /// Sum of the generator's episode returns and their count.
@@ -240,6 +248,7 @@ where
 
     /// Take (and reset) the counters accumulated since the last call.
     pub fn take_counters(&mut self) -> Counters {
+        self.state.counters.tasks_seen = self.state.tasks;
         std::mem::take(&mut self.state.counters)
     }
 

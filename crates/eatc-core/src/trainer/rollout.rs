@@ -1,9 +1,70 @@
 //! Running the agent on one sub-task: the one rollout routine shared by the
 //! EAT-C trainer and every baseline (so all methods store transitions, count
-//! steps and decide "reached" the same way).
+//! steps, pay rewards and decide "reached" the same way).
+//!
+//! Reward rules (docs/DECISIONS.md, "Rewards the agent learns from"):
+//! - reaching an interior sub-goal ([`GoalEnv::subgoal_reached`]) or a phase
+//!   target (the environment advances its phase) pays the layer's sub-goal
+//!   reward [`GoalEnv::subgoal_reward`] on top of the environment's reward;
+//! - on the step that solves the task the environment already pays its
+//!   success reward ([`GoalEnv::success_reward`]), so the trainer adds only
+//!   what the sub-goal reward exceeds it by: the final success is paid once;
+//! - every stored reward is multiplied by [`Storage::reward_scale`], so the
+//!   critics see values of order 1 whatever the environment's units.
+//!
+//! Bootstrapping: reaching an interior sub-goal ends its sub-task (a true
+//! terminal for the learner, as in goal-conditioned RL). Reaching a phase
+//! target (a key step) ends nothing: when the caller names the goal the agent
+//! pursues next ([`Subtask::next_goal`]), the transition bootstraps from the
+//! next input built with that goal, so value flows back from later phases
+//! into how a key step is approached (the pusher's object is approached from
+//! the side it must be pushed from).
 
 use super::agent_input;
 use crate::{ActMode, Agent, GoalEnv, Rng, Transition};
+use rand::Rng as _;
+
+/// How learning rollouts store their transitions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Storage {
+    /// Factor on every stored reward (environment reward plus sub-goal
+    /// reward). See [`super::TrainerConfig::reward_scale`].
+    pub reward_scale: f32,
+    /// Hindsight relabels per transition ("future" strategy of Andrychowicz
+    /// et al. 2017): each transition is also stored with this many goals
+    /// achieved later in the same sub-task. 0 = off. See
+    /// [`super::TrainerConfig::hindsight`].
+    pub hindsight: usize,
+}
+
+impl Default for Storage {
+    fn default() -> Self {
+        Storage {
+            reward_scale: 1.0,
+            hindsight: 0,
+        }
+    }
+}
+
+/// One sub-task to run.
+#[derive(Debug, Clone, Copy)]
+pub struct Subtask<'a> {
+    /// The sub-goal (or phase target) in the goal space.
+    pub goal: &'a [f32],
+    /// `goal` is the current phase's target: reached when the environment
+    /// advances its phase (a key step may need an action), not by distance.
+    pub target: bool,
+    /// The goal the agent pursues after a reached phase target, if the task
+    /// goes on; learning transitions bootstrap across the key step with it.
+    pub next_goal: Option<&'a [f32]>,
+    /// Step budget.
+    pub budget: usize,
+    /// Tree layer k (sets the sub-goal reward 150/2^k).
+    pub layer: usize,
+    /// `Some`: explore and store transitions this way; `None`: deterministic
+    /// actions, nothing stored (evaluation).
+    pub learn: Option<Storage>,
+}
 
 /// Result of one sub-task.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -19,30 +80,30 @@ pub struct SubtaskResult {
     pub terminated: bool,
     /// The whole task was solved.
     pub solved: bool,
-    /// Sum of the environment's rewards (sub-goal rewards not included).
+    /// Sum of the environment's rewards (sub-goal rewards not included, not
+    /// scaled).
     pub reward: f32,
     /// The episode ended in a collision (arm).
     pub collided: bool,
 }
 
-/// Run `agent` toward `goal` for up to `budget` steps from the environment's
-/// current state. A phase target (`target = true`) is reached when the
-/// environment advances its phase; an interior sub-goal when the achieved goal
-/// is within the goal tolerance.
-///
-/// With `learn = true` actions explore and every transition (with the layer-`layer`
-/// sub-goal reward added on reaching the goal, terminal and truncation kept
-/// apart) is handed to `agent.observe` and then to `sink`; with `learn = false`
-/// actions are deterministic and nothing is stored.
+/// What hindsight relabelling needs of one stored step.
+struct Step {
+    action: Vec<f32>,
+    env_reward: f32,
+    env_terminated: bool,
+    truncated: bool,
+}
+
+/// Run `agent` toward `task.goal` for up to `task.budget` steps from the
+/// environment's current state (see [`Subtask`] and the module docs for the
+/// reward and bootstrapping rules). Learning transitions are handed to
+/// `agent.observe` and then to `sink`; hindsight relabels go to the agent only.
 pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     env: &mut E,
     agent: &mut A,
     rng: &mut Rng,
-    goal: &[f32],
-    target: bool,
-    budget: usize,
-    layer: usize,
-    learn: bool,
+    task: &Subtask<'_>,
     sink: &mut dyn FnMut(&Transition<'_>),
 ) -> SubtaskResult {
     let spec = env.spec();
@@ -51,47 +112,69 @@ pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
         spec.goal.flat_dim(),
         spec.action.flat_dim(),
     );
-    let eps = spec.goal_tolerance;
+    let goal = task.goal;
     let id = od + 2 * gd;
     let mut obs = vec![0.0; od];
     let mut achieved = vec![0.0; gd];
     let mut input = vec![0.0; id];
     let mut next_input = vec![0.0; id];
     let mut action = vec![0.0; ad];
-    let mode = if learn {
+    let mode = if task.learn.is_some() {
         ActMode::Explore
     } else {
         ActMode::Deterministic
     };
+    let hindsight = task.learn.map_or(0, |s| s.hindsight);
+    // hindsight needs the raw observations and achieved goals of every step
+    let (mut obs_log, mut ach_log, mut steps_log) = (Vec::new(), Vec::new(), Vec::new());
     env.observe(&mut obs);
     env.achieved_goal(&mut achieved);
+    if hindsight > 0 {
+        obs_log.extend_from_slice(&obs);
+        ach_log.extend_from_slice(&achieved);
+    }
     agent_input(&obs, goal, &achieved, &mut input);
     let start_phase = env.phase();
     let mut reward_sum = 0.0;
-    for step in 1..=budget {
+    let mut result = SubtaskResult {
+        steps: task.budget,
+        reached: false,
+        env_ended: false,
+        terminated: false,
+        solved: false,
+        reward: 0.0,
+        collided: false,
+    };
+    for step in 1..=task.budget {
         agent.act(&input, mode, rng, &mut action);
         let out = env.step(&action, rng, &mut obs);
         env.achieved_goal(&mut achieved);
         let advanced = env.phase() > start_phase;
-        let reached_goal = if target {
+        let reached_goal = if task.target {
             advanced
         } else {
-            !advanced && env.goal_distance(&achieved, goal) <= eps
+            !advanced && env.subgoal_reached(&achieved, goal)
         };
         reward_sum += out.reward;
-        if learn {
-            let bonus = if reached_goal {
-                env.subgoal_reward(layer)
-            } else {
-                0.0
+        if let Some(store) = task.learn {
+            let bonus = match (reached_goal, out.success) {
+                (false, _) => 0.0,
+                (true, false) => env.subgoal_reward(task.layer),
+                (true, true) => (env.subgoal_reward(task.layer) - env.success_reward()).max(0.0),
             };
-            agent_input(&obs, goal, &achieved, &mut next_input);
-            let terminated = out.terminated || reached_goal;
-            let truncated = !terminated && (out.truncated || step == budget || advanced);
+            // a reached key step with a task still going on bootstraps into
+            // the next goal; an interior sub-goal ends its sub-task
+            let across = match task.next_goal {
+                Some(next) if task.target && reached_goal && !out.terminated => Some(next),
+                _ => None,
+            };
+            agent_input(&obs, across.unwrap_or(goal), &achieved, &mut next_input);
+            let terminated = out.terminated || (reached_goal && across.is_none());
+            let truncated = !terminated && (out.truncated || step == task.budget || advanced);
             let t = Transition {
                 obs: &input,
                 action: &action,
-                reward: out.reward + bonus,
+                reward: (out.reward + bonus) * store.reward_scale,
                 next_obs: &next_input,
                 terminated,
                 truncated,
@@ -99,49 +182,112 @@ pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             agent.observe(&t);
             sink(&t);
             std::mem::swap(&mut input, &mut next_input);
+            if hindsight > 0 && !advanced {
+                // a step that changed the phase measures its achieved goal in
+                // the next phase's terms: it is neither relabelled nor a goal
+                obs_log.extend_from_slice(&obs);
+                ach_log.extend_from_slice(&achieved);
+                steps_log.push(Step {
+                    action: action.clone(),
+                    env_reward: out.reward,
+                    env_terminated: out.terminated,
+                    truncated,
+                });
+            }
         } else {
             agent_input(&obs, goal, &achieved, &mut input);
         }
         if out.terminated || out.truncated || reached_goal || advanced {
-            return SubtaskResult {
+            result = SubtaskResult {
                 steps: step,
                 reached: reached_goal || advanced,
                 env_ended: out.terminated || out.truncated,
                 terminated: out.terminated,
                 solved: out.success,
-                reward: reward_sum,
+                reward: 0.0,
                 collided: env.collided(),
             };
+            break;
         }
     }
-    SubtaskResult {
-        steps: budget,
-        reached: false,
-        env_ended: false,
-        terminated: false,
-        solved: false,
-        reward: reward_sum,
-        collided: false,
+    result.reward = reward_sum;
+    if let (Some(store), true) = (task.learn, hindsight > 0 && !steps_log.is_empty()) {
+        relabel(
+            env, agent, rng, task.layer, store, od, gd, &obs_log, &ach_log, &steps_log,
+        );
+    }
+    result
+}
+
+/// Store every logged step again with `store.hindsight` goals achieved at
+/// the same or a later step of the sub-task.
+fn relabel<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
+    env: &E,
+    agent: &mut A,
+    rng: &mut Rng,
+    layer: usize,
+    store: Storage,
+    od: usize,
+    gd: usize,
+    obs_log: &[f32],
+    ach_log: &[f32],
+    steps: &[Step],
+) {
+    let id = od + 2 * gd;
+    let (mut input, mut next_input) = (vec![0.0; id], vec![0.0; id]);
+    let n = steps.len();
+    let row = |dim: usize, i: usize| i * dim..(i + 1) * dim;
+    for (t, s) in steps.iter().enumerate() {
+        for _ in 0..store.hindsight {
+            // achieved goals after steps t..n-1 live in rows t+1..=n
+            let future = rng.random_range(t + 1..=n);
+            let g = &ach_log[row(gd, future)];
+            let a0 = &ach_log[row(gd, t)];
+            let a1 = &ach_log[row(gd, t + 1)];
+            agent_input(&obs_log[row(od, t)], g, a0, &mut input);
+            agent_input(&obs_log[row(od, t + 1)], g, a1, &mut next_input);
+            let reached = env.goal_distance(a1, g) <= env.spec().goal_tolerance;
+            let bonus = if reached {
+                env.subgoal_reward(layer)
+            } else {
+                0.0
+            };
+            let terminated = s.env_terminated || reached;
+            agent.observe(&Transition {
+                obs: &input,
+                action: &s.action,
+                reward: (s.env_reward + bonus) * store.reward_scale,
+                next_obs: &next_input,
+                terminated,
+                truncated: !terminated && s.truncated,
+            });
+        }
     }
 }
 
 /// One flat (single-layer) episode from the environment's current state,
 /// the way the `sac` method trains and every method is tested: for each phase
-/// in turn the agent aims at the phase target with the layer-0 sub-task
-/// budget ([`super::subtask_budget`]); when evaluating (`learn = false`) the
-/// last phase keeps the rest of the horizon, as in the EAT-C test protocol.
-/// The caller resets the environment first.
+/// in turn the agent aims at the phase target. Training (`learn = Some`)
+/// gives each phase the layer-0 sub-task budget ([`super::subtask_budget`])
+/// and bootstraps across key steps into the next phase's target; evaluating
+/// (`learn = None`) keeps pursuing the current phase's target until the
+/// environment advances it or the horizon ends — the test protocol never
+/// sends the agent ahead of the environment. The caller resets the
+/// environment first.
 pub fn flat_episode<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     env: &mut E,
     agent: &mut A,
     rng: &mut Rng,
-    learn: bool,
+    learn: Option<Storage>,
     sink: &mut dyn FnMut(&Transition<'_>),
 ) -> super::EvalEpisode {
     let gd = env.spec().goal.flat_dim();
     let horizon = env.spec().horizon;
-    let (mut start, mut target) = (vec![0.0; gd], vec![0.0; gd]);
-    let budget = super::subtask_budget(env, 0);
+    let (mut start, mut target, mut next) = (vec![0.0; gd], vec![0.0; gd], vec![0.0; gd]);
+    let budget = match learn {
+        Some(_) => super::subtask_budget(env, 0),
+        None => horizon,
+    };
     let phases = env.phases();
     let mut out = super::EvalEpisode::default();
     for p in 0..phases {
@@ -149,12 +295,20 @@ pub fn flat_episode<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             continue;
         }
         env.phase_endpoints(p, &mut start, &mut target);
-        let b = if !learn && p + 1 == phases {
-            horizon
-        } else {
-            budget
+        let has_next = p + 1 < phases;
+        if has_next {
+            env.phase_endpoints(p + 1, &mut start, &mut next);
+            env.phase_endpoints(p, &mut start, &mut target);
+        }
+        let task = Subtask {
+            goal: &target,
+            target: true,
+            next_goal: has_next.then_some(next.as_slice()),
+            budget,
+            layer: 0,
+            learn,
         };
-        let r = run_subtask(env, agent, rng, &target, true, b, 0, learn, sink);
+        let r = run_subtask(env, agent, rng, &task, sink);
         out.ret += r.reward;
         out.steps += r.steps;
         out.collided |= r.collided;

@@ -282,3 +282,242 @@ fn sgt_pg_charges_coarse_midpoints_with_the_bottom_layer_they_span() {
         tr.state().last_tree
     );
 }
+
+/// A two-phase line: the agent starts at x = 5, phase 0's target is x = 8,
+/// phase 1's is x = 2 (the opposite way), each reached within 0.5; the task
+/// is solved at x = 2 in phase 1 and pays 150 (`success_reward`). Actions
+/// move by at most 1 per step. Horizon 100, τ_max 10.
+#[derive(Debug, Clone)]
+struct TwoPhaseLine {
+    spec: crate::EnvSpec,
+    x: f32,
+    phase: usize,
+    t: usize,
+    space: crate::Space,
+}
+
+impl TwoPhaseLine {
+    const TARGETS: [f32; 2] = [8.0, 2.0];
+    fn new() -> Self {
+        TwoPhaseLine {
+            spec: crate::EnvSpec {
+                name: "two-phase-line".into(),
+                observation: crate::Space::unbounded(1),
+                action: crate::Space::uniform_box(1, -1.0, 1.0),
+                goal: crate::Space::uniform_box(1, 0.0, 10.0),
+                goal_tolerance: 0.5,
+                context_dim: 0,
+                horizon: 100,
+                subtask_budget: 10,
+                suite: crate::SuiteSpec {
+                    train_envs: 1,
+                    tasks_per_train_env: 1,
+                    test_envs: 1,
+                    tasks_per_test_env: 1,
+                    heldout_tasks_per_train_env: 1,
+                },
+            },
+            x: 5.0,
+            phase: 0,
+            t: 0,
+            space: crate::Space::uniform_box(1, -1.0, 1.0),
+        }
+    }
+}
+
+impl crate::Env for TwoPhaseLine {
+    fn spec(&self) -> &crate::EnvSpec {
+        &self.spec
+    }
+    fn reset(&mut self, _: crate::TaskRef, _: &mut Rng, obs: &mut [f32]) {
+        (self.x, self.phase, self.t) = (5.0, 0, 0);
+        obs[0] = self.x;
+    }
+    fn step(&mut self, a: &[f32], _: &mut Rng, obs: &mut [f32]) -> crate::StepOutcome {
+        self.x = (self.x + a[0].clamp(-1.0, 1.0)).clamp(0.0, 10.0);
+        self.t += 1;
+        let mut reward = 0.0;
+        if self.phase < 2 && (self.x - Self::TARGETS[self.phase]).abs() <= 0.5 {
+            self.phase += 1;
+            if self.phase == 2 {
+                reward = 150.0;
+            }
+        }
+        obs[0] = self.x;
+        let success = self.phase == 2;
+        crate::StepOutcome {
+            reward,
+            terminated: success,
+            truncated: !success && self.t >= self.spec.horizon,
+            success,
+        }
+    }
+    fn observe(&self, obs: &mut [f32]) {
+        obs[0] = self.x;
+    }
+}
+
+impl crate::GoalEnv for TwoPhaseLine {
+    fn phases(&self) -> usize {
+        2
+    }
+    fn phase(&self) -> usize {
+        self.phase
+    }
+    fn achieved_goal(&self, out: &mut [f32]) {
+        out[0] = self.x;
+    }
+    fn phase_endpoints(&self, p: usize, start: &mut [f32], target: &mut [f32]) {
+        start[0] = if p == 0 { 5.0 } else { Self::TARGETS[0] };
+        target[0] = Self::TARGETS[p];
+    }
+    fn context(&self, _: &mut [f32]) {}
+    fn success_reward(&self) -> f32 {
+        150.0
+    }
+}
+
+impl crate::Perturbable for TwoPhaseLine {
+    fn perturbation_space(&self) -> &crate::Space {
+        &self.space
+    }
+    fn perturbation_obs(&self, out: &mut [f32]) {
+        out[0] = self.x;
+    }
+    fn perturbation_obs_dim(&self) -> usize {
+        1
+    }
+    fn perturb(&mut self, _: &[f32]) -> crate::Perturbation {
+        crate::Perturbation::Accepted
+    }
+}
+
+impl crate::Restore for TwoPhaseLine {
+    type State = (f32, usize, usize);
+    fn save_state(&self) -> Self::State {
+        (self.x, self.phase, self.t)
+    }
+    fn restore_state(&mut self, s: &Self::State) {
+        (self.x, self.phase, self.t) = *s;
+    }
+}
+
+/// Stands still for its first `wait` steps, then moves greedily toward the
+/// goal of its input (`obs ⊕ goal ⊕ (goal − achieved)`); records what it is
+/// shown.
+#[derive(Default)]
+struct SlowGreedy {
+    wait: usize,
+    steps: usize,
+    seen: Vec<(Vec<f32>, f32, Vec<f32>, bool)>,
+}
+
+impl Agent for SlowGreedy {
+    fn act(&mut self, input: &[f32], _: ActMode, _: &mut Rng, a: &mut [f32]) {
+        self.steps += 1;
+        let d = input[2];
+        a[0] = if self.steps <= self.wait || d.abs() < 1e-6 {
+            0.0
+        } else {
+            d.signum()
+        };
+    }
+    fn observe(&mut self, t: &Transition<'_>) {
+        self.seen
+            .push((t.obs.to_vec(), t.reward, t.next_obs.to_vec(), t.terminated));
+    }
+    fn train(&mut self, _: usize, _: &mut Rng) -> Result<Stats, TrainError> {
+        Ok(Stats::default())
+    }
+}
+
+fn line_trainer(
+    method: Method,
+    depth: usize,
+    wait: usize,
+) -> Trainer<TwoPhaseLine, SlowGreedy, MidpointPlanner, CountingGenerator> {
+    let cfg = TrainerConfig {
+        method,
+        depth,
+        episodes_per_task: 1,
+        ..Default::default()
+    };
+    let agent = SlowGreedy {
+        wait,
+        ..Default::default()
+    };
+    Trainer::new(
+        TwoPhaseLine::new(),
+        agent,
+        MidpointPlanner::default(),
+        CountingGenerator::default(),
+        cfg,
+        3,
+    )
+}
+
+#[test]
+fn test_protocol_waits_for_the_key_step_after_a_timed_out_phase() {
+    // the agent dawdles 60 steps: longer than a phase's share of the horizon
+    // (50) and than every sub-task budget; it must still be asked to reach
+    // phase 0's target (x = 8) before being sent to phase 1's (x = 2)
+    for (method, depth) in [(Method::Sac, 0), (Method::Eatc, 1), (Method::Eatc, 2)] {
+        let mut tr = line_trainer(method, depth, 60);
+        let task = crate::Env::spec(&tr.env).suite.task(Split::HeldOutEnv, 0);
+        let ep = tr.eval_task(task, 0).unwrap();
+        assert!(ep.success, "{method} depth {depth}: {ep:?}");
+        assert_eq!(ep.steps, 60 + 3 + 6, "{method} depth {depth}");
+        assert_eq!(ep.progress, 1.0);
+    }
+    // flat_episode (the baselines' test protocol) likewise
+    let mut env = TwoPhaseLine::new();
+    let mut agent = SlowGreedy {
+        wait: 60,
+        ..Default::default()
+    };
+    let mut rng = crate::rng_from_seed(0);
+    let mut obs = [0.0];
+    let task = crate::Env::spec(&env).suite.task(Split::HeldOutEnv, 0);
+    crate::Env::reset(&mut env, task, &mut rng, &mut obs);
+    let ep = flat_episode(&mut env, &mut agent, &mut rng, None, &mut |_| {});
+    assert!(ep.success, "{ep:?}");
+}
+
+#[test]
+fn a_key_step_bootstraps_into_the_next_goal_and_the_final_success_is_paid_once() {
+    let mut tr = line_trainer(Method::Sac, 0, 0);
+    tr.train_task().unwrap();
+    let seen = &tr.agent.seen;
+    // 3 steps to x = 8 (phase 0's target), 6 back to x = 2
+    assert_eq!(seen.len(), 9, "{seen:?}");
+    let scale = TrainerConfig::default().reward_scale;
+    let (obs, r, next, terminated) = &seen[2];
+    assert_eq!(obs[1], 8.0, "phase 0 pursues x = 8");
+    assert!(!terminated, "the key step is no terminal: {seen:?}");
+    assert_eq!(next[1], 2.0, "it bootstraps with phase 1's goal");
+    assert!((r - 150.0 * scale).abs() < 1e-6, "layer-0 sub-goal reward, scaled: {r}");
+    let (_, r, _, terminated) = seen.last().unwrap();
+    assert!(*terminated);
+    // env pays 150 for success; the layer-0 sub-goal reward (150) is not added
+    assert!((r - 150.0 * scale).abs() < 1e-6, "paid once: {r}");
+}
+
+#[test]
+fn hindsight_relabels_store_extra_transitions_with_achieved_goals() {
+    let mut plain = line_trainer(Method::Sac, 0, 0);
+    plain.train_task().unwrap();
+    let mut her = line_trainer(Method::Sac, 0, 0);
+    her.cfg.hindsight = 2;
+    her.train_task().unwrap();
+    // phase 0: 3 steps, phase 1: 6; the last step of each changes the phase
+    // (its achieved goal is the next phase's) and is not relabelled
+    let relabelled = her.agent.seen.len() - plain.agent.seen.len();
+    assert_eq!(relabelled, 2 * (2 + 5), "{:?}", her.agent.seen);
+    assert_eq!(her.env_steps(), plain.env_steps(), "relabels take no steps");
+    // a relabel whose goal is the next achieved position is a reached sub-goal
+    assert!(her
+        .agent
+        .seen
+        .iter()
+        .any(|(o, r, n, t)| *t && (o[1] - n[0]).abs() < 0.5 && *r > 0.0 && o[1] != 8.0 && o[1] != 2.0));
+}
