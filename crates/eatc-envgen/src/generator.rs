@@ -6,7 +6,17 @@ use eatc_rl::{A2c, A2cConfig, RlError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Settings of the generator: the A2C learner's (SPEC §3: γ_e = 0.9).
+/// Settings of the generator: the A2C learner's (γ_e = 0.9, paper App. B).
+///
+/// The defaults differ from SB3's A2C where the generator's task needs it
+/// (docs/DECISIONS.md, "The environment generator"): one update per executed
+/// layer sees only a handful of proposals, and with SB3's rate (7e-4) and
+/// entropy bonus (0.01) the 125-way gridworld policy stayed at its maximum
+/// entropy for whole runs — domain randomisation, not an adversary. Rate
+/// 3e-3, entropy bonus 0.003 and per-update advantage normalisation let it
+/// commit to proposals: on a 125-way toy they find the 5 adversarial
+/// proposals within 600 updates, where SB3's settings stay at maximum entropy
+/// (the test `default_generator_commits_to_adversarial_proposals_where_sb3_settings_do_not`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EnvGenConfig {
@@ -19,6 +29,9 @@ impl Default for EnvGenConfig {
         EnvGenConfig {
             a2c: A2cConfig {
                 gamma: 0.9,
+                lr: 3e-3,
+                ent_coef: 0.003,
+                normalize_advantage: true,
                 ..A2cConfig::default()
             },
         }
@@ -241,6 +254,53 @@ mod tests {
             after > before + 0.2 && after > 0.1,
             "mean proposal {before} -> {after}"
         );
+    }
+
+    /// A 125-way toy like the gridworld's EG action: the agent fails its
+    /// sub-task only under the 5 proposals `b < 5`. Per "layer" the
+    /// generator makes 4 proposals and then trains once, as in the trainer.
+    /// Returns (entropy of the last update, mean r_e of the last 100 layers).
+    fn categorical_toy(cfg: EnvGenConfig, layers: usize) -> (f64, f32) {
+        let mut rng = eatc_core::rng_from_seed(11);
+        let mut eg = AdversarialGenerator::new(cfg, 4, &Space::Discrete(125), &mut rng).unwrap();
+        let mut b = [0.0f32];
+        let (mut entropy, mut recent) = (f64::NAN, Vec::new());
+        for l in 0..layers {
+            for t in 0..4 {
+                let s = [rng.random::<f32>(), 1.0, 0.5, 0.25];
+                eg.propose(&s, ActMode::Explore, &mut rng, &mut b);
+                let r = if b[0] < 5.0 { 0.0 } else { -1.0 };
+                if l + 100 >= layers {
+                    recent.push(r);
+                }
+                eg.reward(r, t == 3);
+            }
+            entropy = eg.train(&mut rng).unwrap().get("entropy").unwrap();
+        }
+        (entropy, recent.iter().sum::<f32>() / recent.len() as f32)
+    }
+
+    /// The defaults learn a 125-way adversary within 600 layers (a 150k-step
+    /// gridworld run executes about 2,500); with SB3's A2C settings (rate
+    /// 7e-4, entropy bonus 0.01, raw advantages) the policy is still at
+    /// maximum entropy there — domain randomisation, the defect the defaults
+    /// fix.
+    #[test]
+    fn default_generator_commits_to_adversarial_proposals_where_sb3_settings_do_not() {
+        let max = (125f64).ln();
+        let (h, r) = categorical_toy(EnvGenConfig::default(), 600);
+        assert!(h < 0.5 * max, "entropy {h} of {max}");
+        assert!(r > -0.5, "mean r_e {r} (uniform proposals: -0.96)");
+        let sb3 = EnvGenConfig {
+            a2c: A2cConfig {
+                lr: 7e-4,
+                ent_coef: 0.01,
+                normalize_advantage: false,
+                ..EnvGenConfig::default().a2c
+            },
+        };
+        let (h, r) = categorical_toy(sb3, 600);
+        assert!(h > 0.95 * max && r < -0.85, "SB3 settings: entropy {h}, r_e {r}");
     }
 
     #[test]

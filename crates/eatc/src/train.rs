@@ -97,6 +97,12 @@ pub fn metrics_row(
         ratio(c.subtasks_reached, c.subtasks),
     );
     put(&mut row, "reach/replans", c.replans as f64);
+    put(&mut row, "charts/tasks_seen", c.tasks_seen as f64);
+    put(
+        &mut row,
+        "eg/protected_rate",
+        ratio(c.protected, c.proposals),
+    );
     put(&mut row, "eg/proposals", c.proposals as f64);
     put(
         &mut row,

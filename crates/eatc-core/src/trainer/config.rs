@@ -152,7 +152,9 @@ pub struct TrainerConfig {
     pub method: Method,
     /// Tree depth K (T = 2^K bottom-layer sub-tasks per phase). Default 3.
     pub depth: usize,
-    /// Episodes n per sampled task (Alg. 3). Default 3 (SPEC §2).
+    /// Episodes n per sampled task (Alg. 3). Default 1 (the paper's n = 3
+    /// made planner methods see a third of the layouts flat SAC sees, on top of
+    /// the K + 1 layers each episode runs: docs/DECISIONS.md).
     pub episodes_per_task: usize,
     /// REACH re-plans per layer before the layer is given up. Default 2.
     pub max_replans: usize,
@@ -191,7 +193,7 @@ impl Default for TrainerConfig {
         TrainerConfig {
             method: Method::Eatc,
             depth: 3,
-            episodes_per_task: 3,
+            episodes_per_task: 1,
             max_replans: 2,
             failure_penalty: 1.0,
             updates_per_step: 1.0,
