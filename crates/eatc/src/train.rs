@@ -130,6 +130,13 @@ pub fn metrics_row(
                 &format!("planner/cost_predicted_l{k}"),
                 pred / *n as f64,
             );
+            if let Some(b) = c.bisect_costs.get(k) {
+                put(
+                    &mut row,
+                    &format!("planner/cost_predicted_bisect_l{k}"),
+                    b / *n as f64,
+                );
+            }
         }
     }
     for (prefix, stats) in [

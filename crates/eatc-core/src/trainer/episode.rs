@@ -200,6 +200,22 @@ where
             slot.0 += meas;
             slot.1 += pred;
             slot.2 += 1;
+            // the bisecting prior the planner starts from, priced by the same
+            // cost model: a trained planner should plan cheaper layers
+            let bisect: f64 = trees
+                .iter()
+                .map(|tree| {
+                    let b = self.bisection(tree);
+                    b.layer_segments(k)
+                        .map(|(x, y)| self.planner.segment_cost(b.point(x), b.point(y), &ctx) as f64)
+                        .sum::<f64>()
+                })
+                .sum();
+            let costs = &mut self.state.counters.bisect_costs;
+            if costs.len() < depth + 1 {
+                costs.resize(depth + 1, 0.0);
+            }
+            costs[k] += bisect;
         }
         self.state.midpoints = mids;
         Ok(solved0)
@@ -400,6 +416,25 @@ where
                 },
             ));
         }
+    }
+
+    /// The tree of `tree`'s endpoints whose every midpoint bisects its
+    /// parents (projected like a planner's sub-goal).
+    fn bisection(&self, tree: &crate::SubgoalTree) -> crate::SubgoalTree {
+        let last = 1usize << tree.depth();
+        let mut b = crate::SubgoalTree::new(tree.point(0), tree.point(last), tree.depth());
+        let mut g = vec![0.0; tree.dim()];
+        for k in 1..=tree.depth() {
+            let mids: Vec<_> = b.layer_midpoints(k).collect();
+            for (l, m, r) in mids {
+                for ((gi, x), y) in g.iter_mut().zip(b.point(l)).zip(b.point(r)) {
+                    *gi = 0.5 * (x + y);
+                }
+                self.env.project_subgoal(&mut g);
+                b.set(m, &g);
+            }
+        }
+        b
     }
 
     fn push_segment(&mut self, rec: SegmentRecord) {

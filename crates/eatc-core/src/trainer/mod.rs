@@ -96,6 +96,11 @@ pub struct Counters {
     pub eg_episodes: u64,
     /// Per layer: (measured cost sum, predicted cost sum, layers counted).
     pub layer_costs: Vec<(f64, f64, u64)>,
+    /// Per layer: the cost model's price of the bisecting tree between the
+    /// same endpoints (the untrained planner's plan), summed like
+    /// `layer_costs`' predicted cost.
+    #[serde(default)]
+    pub bisect_costs: Vec<f64>,
     /// Sub-tasks attempted and reached.
     pub subtasks: u64,
     /// Sub-tasks reached.
