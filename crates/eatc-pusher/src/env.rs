@@ -17,7 +17,7 @@
 //! exploration without changing which policies are optimal.
 
 use crate::config::PusherConfig;
-use crate::feasibility::OccupancyGrid;
+use crate::feasibility::Feasibility;
 use crate::geometry::{dist, Theta};
 use crate::observation::{obs_dim, write_obs, Rays};
 use crate::suite::{Suite, Task};
@@ -99,7 +99,8 @@ pub struct PusherEnv {
     pub(crate) world: World,
     pub(crate) ep: Episode,
     pub(crate) rays: Rays,
-    pub(crate) grid: OccupancyGrid,
+    /// The feasibility check (connectivity and push feasibility).
+    pub(crate) grid: Feasibility,
     pub(crate) perturbation_space: Space,
     pub(crate) param_space: Space,
     pub(crate) stats: PerturbationStats,
@@ -170,7 +171,7 @@ impl PusherEnv {
         };
         let mut env = PusherEnv {
             rays: Rays::new(config.n_rays, config.ray_range),
-            grid: OccupancyGrid::new(config.grid_cell),
+            grid: Feasibility::new(config.grid_cell),
             perturbation_space: Space::uniform_box(4 * crate::observation::NEAREST, -1.0, 1.0),
             param_space,
             stats: PerturbationStats::default(),
@@ -247,12 +248,22 @@ impl PusherEnv {
         self.stats
     }
 
+    /// The shaping distance of `phase` ([`crate::push::phase_distance`]).
     fn phase_distance(&self, phase: usize) -> f32 {
         let k = &self.ep.kin;
-        match phase {
-            0 => dist(k.ee, k.object),
-            _ => dist(k.object, self.ep.task.goal),
-        }
+        crate::push::phase_distance(phase, k.ee, k.object, self.ep.task.goal)
+    }
+
+    /// Whether the end effector is within the goal tolerance of the object and
+    /// on its pushing side for the goal (the key step, `crate::push`).
+    pub fn on_pushing_side(&self) -> bool {
+        let k = &self.ep.kin;
+        crate::push::on_pushing_side(
+            k.ee,
+            k.object,
+            self.ep.task.goal,
+            self.config.goal_tolerance,
+        )
     }
 
     /// Load `task`: restore the pristine world, set the layout, place robot and
@@ -358,11 +369,11 @@ impl PusherEnv {
         };
         let tol = self.config.goal_tolerance;
         if !already_done {
-            if self.ep.phase == 0 && self.phase_distance(0) <= tol {
+            if self.ep.phase == 0 && self.on_pushing_side() {
                 self.ep.phase = 1;
             }
             // the success condition is the object at the goal, whichever body pushed it
-            if self.phase_distance(1) <= tol {
+            if dist(self.ep.kin.object, self.ep.task.goal) <= tol {
                 self.ep.phase = 2;
                 reward += GOAL_REWARD;
             }
@@ -447,11 +458,15 @@ impl GoalEnv for PusherEnv {
         out.copy_from_slice(&p);
     }
 
-    /// Phase 0: end effector at reset → object; phase 1: object → goal.
+    /// Phase 0: end effector at reset → the pre-push point behind the object
+    /// at reset (`crate::push`); phase 1: object → goal.
     fn phase_endpoints(&self, p: usize, start: &mut [f32], target: &mut [f32]) {
         let t = &self.ep.task;
         let (s, g) = match p {
-            0 => (self.ep.start_ee, t.object),
+            0 => (
+                self.ep.start_ee,
+                crate::push::pre_push_point(t.object, t.goal),
+            ),
             1 => (t.object, t.goal),
             _ => panic!("pusher has 2 phases, asked for phase {p}"),
         };

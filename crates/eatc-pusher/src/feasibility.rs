@@ -8,8 +8,16 @@
 //! obstacle or wall (half a cell of slack, so a disc that legally touches an
 //! obstacle still stands in a free cell). The start and target cells are
 //! always treated as free: their clearance is checked exactly elsewhere.
+//!
+//! [`Feasibility`] is the whole check used by the task sampler, the task
+//! parameters and the environment generator: this connectivity test *and* the
+//! push-feasibility check of [`crate::plan`] (a path along which the object can
+//! be pushed to the goal with room behind it for the robot, and base paths to
+//! every push's starting position).
 
 use crate::geometry::{half_extents, point_box_distance, wall_clearance, Theta, HALF_MAP};
+use crate::plan::PushPlanner;
+use crate::world::BASE_RADIUS;
 
 /// Occupancy grid with reusable scratch buffers (no allocation per query).
 #[derive(Debug, Clone)]
@@ -161,6 +169,40 @@ impl OccupancyGrid {
     ) -> bool {
         self.rasterise(obstacles, radius);
         self.connected(object, &[robot, goal])
+    }
+}
+
+/// The full feasibility check: base connectivity ([`OccupancyGrid::feasible`]
+/// with the base radius) and push feasibility ([`PushPlanner::feasible`]).
+#[derive(Debug, Clone)]
+pub struct Feasibility {
+    /// The connectivity grid.
+    pub grid: OccupancyGrid,
+    /// The push planner.
+    pub planner: PushPlanner,
+}
+
+impl Feasibility {
+    /// A check with a connectivity grid of cell ≈ `cell`.
+    pub fn new(cell: f32) -> Self {
+        Feasibility {
+            grid: OccupancyGrid::new(cell),
+            planner: PushPlanner::new(),
+        }
+    }
+
+    /// Whether robot → object → goal is connected for the base and the
+    /// object can be pushed from `object` to `goal`.
+    pub fn check(
+        &mut self,
+        obstacles: &[Theta],
+        robot: [f32; 2],
+        object: [f32; 2],
+        goal: [f32; 2],
+    ) -> bool {
+        self.grid
+            .feasible(obstacles, BASE_RADIUS, robot, object, goal)
+            && self.planner.feasible(obstacles, robot, object, goal)
     }
 }
 

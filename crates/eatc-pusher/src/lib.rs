@@ -47,6 +47,8 @@ pub mod feasibility;
 pub mod geometry;
 pub mod observation;
 mod perturb;
+pub mod plan;
+pub mod push;
 mod render;
 pub mod scripted;
 mod state;

@@ -1,21 +1,28 @@
 //! The agent's observation and the environment generator's observation.
 //!
-//! Agent observation, `obs_dim(n_rays) = 37 + n_rays` values (53 by default):
+//! Agent observation, `obs_dim(n_rays) = FIXED_DIM + n_rays + 4 · NEAREST`
+//! values (33 + 16 + 12 = 61 by default). Positions and relative vectors are
+//! divided by `POSITION_SCALE` = 0.5 m (the map's half side), so they lie in
+//! [−1, 1] (relative vectors in [−2, 2]):
 //!
 //! | range | content | scale |
 //! |---|---|---|
-//! | 0..2 | base position x, y | metres (the goal space's units) |
+//! | 0..2 | base position x, y | ÷ 0.5 m |
 //! | 2..4 | base velocity | ÷ `base_max_speed` |
 //! | 4..8 | sin of the 4 relative joint angles | — |
 //! | 8..12 | cos of the 4 relative joint angles | — |
 //! | 12..16 | joint velocities | ÷ `joint_max_speed` |
-//! | 16..18 | end-effector position | metres |
-//! | 18..20 | object position | metres |
+//! | 16..18 | end-effector position | ÷ 0.5 m |
+//! | 18..20 | object position | ÷ 0.5 m |
 //! | 20..22 | object velocity | ÷ `base_max_speed` |
-//! | 22..24 | final goal | metres |
+//! | 22..24 | final goal | ÷ 0.5 m |
 //! | 24 | phase flag (0: reach the object, 1: push it) | — |
-//! | 25..25+R | R range-finder rays from the base centre, angles 2πk/R, distance to the first obstacle or wall | ÷ `ray_range`, clipped to 1 |
-//! | 25+R..37+R | the 3 obstacles nearest the base: (x − base x, y − base y, w, h), nearest first; zeros when absent | metres |
+//! | 25..27 | end effector → object (`EE_TO_OBJECT`) | ÷ 0.5 m |
+//! | 27..29 | object → goal (`OBJECT_TO_GOAL`) | ÷ 0.5 m |
+//! | 29..31 | base → object (`BASE_TO_OBJECT`) | ÷ 0.5 m |
+//! | 31..33 | end effector → pre-push point behind the object (`EE_TO_PRE_PUSH`, `crate::push`) | ÷ 0.5 m |
+//! | 33..33+R | R range-finder rays from the base centre, angles 2πk/R, distance to the first obstacle or wall | ÷ `ray_range`, clipped to 1 |
+//! | 33+R..45+R | the 3 obstacles nearest the base: ((x − base x)/0.5, (y − base y)/0.5, w/0.3, h/0.3), nearest first; zeros when absent | — |
 //!
 //! The current sub-goal is not part of it: the trainer appends it (EnvSpec).
 
@@ -25,9 +32,22 @@ use crate::world::Kin;
 /// Obstacles sensed individually (and perturbed by the generator).
 pub const NEAREST: usize = 3;
 
+/// Positions and relative vectors are divided by this (m): the map's half side.
+pub const POSITION_SCALE: f32 = HALF_MAP;
+/// Index of the end effector → object vector.
+pub const EE_TO_OBJECT: usize = 25;
+/// Index of the object → goal vector.
+pub const OBJECT_TO_GOAL: usize = 27;
+/// Index of the base → object vector.
+pub const BASE_TO_OBJECT: usize = 29;
+/// Index of the end effector → pre-push point vector.
+pub const EE_TO_PRE_PUSH: usize = 31;
+/// Values before the rays (everything but rays and nearest obstacles).
+pub const FIXED_DIM: usize = 33;
+
 /// Dimension of the agent's observation for `n_rays` rays.
 pub const fn obs_dim(n_rays: usize) -> usize {
-    25 + n_rays + 4 * NEAREST
+    FIXED_DIM + n_rays + 4 * NEAREST
 }
 
 /// Dimension of the generator's observation.
@@ -95,8 +115,10 @@ pub(crate) fn write_obs(
     out: &mut [f32],
 ) {
     let [inv_v, inv_w] = [1.0 / scales[0], 1.0 / scales[1]];
-    out[0] = k.base[0];
-    out[1] = k.base[1];
+    let inv_p = 1.0 / POSITION_SCALE;
+    let rel = |from: [f32; 2], to: [f32; 2]| [(to[0] - from[0]) * inv_p, (to[1] - from[1]) * inv_p];
+    out[0] = k.base[0] * inv_p;
+    out[1] = k.base[1] * inv_p;
     out[2] = k.base_vel[0] * inv_v;
     out[3] = k.base_vel[1] * inv_v;
     for i in 0..4 {
@@ -105,26 +127,32 @@ pub(crate) fn write_obs(
         out[8 + i] = c;
         out[12 + i] = k.qd[i] * inv_w;
     }
-    out[16] = k.ee[0];
-    out[17] = k.ee[1];
-    out[18] = k.object[0];
-    out[19] = k.object[1];
+    out[16] = k.ee[0] * inv_p;
+    out[17] = k.ee[1] * inv_p;
+    out[18] = k.object[0] * inv_p;
+    out[19] = k.object[1] * inv_p;
     out[20] = k.object_vel[0] * inv_v;
     out[21] = k.object_vel[1] * inv_v;
-    out[22] = goal[0];
-    out[23] = goal[1];
+    out[22] = goal[0] * inv_p;
+    out[23] = goal[1] * inv_p;
     out[24] = phase.min(1) as f32;
-    let n_rays = out.len() - 25 - 4 * NEAREST;
-    rays.cast(k.base, theta, &mut out[25..25 + n_rays]);
+    let pre = crate::push::pre_push_point(k.object, goal);
+    out[EE_TO_OBJECT..EE_TO_OBJECT + 2].copy_from_slice(&rel(k.ee, k.object));
+    out[OBJECT_TO_GOAL..OBJECT_TO_GOAL + 2].copy_from_slice(&rel(k.object, goal));
+    out[BASE_TO_OBJECT..BASE_TO_OBJECT + 2].copy_from_slice(&rel(k.base, k.object));
+    out[EE_TO_PRE_PUSH..EE_TO_PRE_PUSH + 2].copy_from_slice(&rel(k.ee, pre));
+    let n_rays = out.len() - FIXED_DIM - 4 * NEAREST;
+    rays.cast(k.base, theta, &mut out[FIXED_DIM..FIXED_DIM + n_rays]);
     let near = nearest_obstacles(k.base, theta);
-    let tail = &mut out[25 + n_rays..];
+    let tail = &mut out[FIXED_DIM + n_rays..];
     for (j, &i) in near.iter().enumerate() {
         let o = &mut tail[4 * j..4 * j + 4];
         if i == usize::MAX {
             o.fill(0.0);
         } else {
             let t = &theta[i];
-            o.copy_from_slice(&[t[0] - k.base[0], t[1] - k.base[1], t[2], t[3]]);
+            let r = rel(k.base, [t[0], t[1]]);
+            o.copy_from_slice(&[r[0], r[1], t[2] / table3::MAX[2], t[3] / table3::MAX[3]]);
         }
     }
 }

@@ -20,7 +20,7 @@ use crate::observation::{
     nearest_obstacles, write_perturbation_obs, NEAREST, PERTURBATION_OBS_DIM,
 };
 use crate::suite::{robot_clear_of_box, CLEARANCE};
-use crate::world::{BASE_RADIUS, OBJECT_RADIUS};
+use crate::world::OBJECT_RADIUS;
 use crate::PusherEnv;
 use eatc_core::{EnvParams, Perturbable, Perturbation, Space};
 
@@ -44,7 +44,7 @@ impl PusherEnv {
         let ok = clear
             && self
                 .grid
-                .feasible(candidate, BASE_RADIUS, k.base, k.object, self.ep.task.goal);
+                .check(candidate, k.base, k.object, self.ep.task.goal);
         if !ok {
             self.stats.reverted += 1;
             tracing::trace!(

@@ -6,10 +6,11 @@
 //! U(−0.15, 0.1), robot x, y ~ U(−0.05, 0.3), resampled until nothing overlaps
 //! (base, stretched-out arm, object and the goal disc are clear of obstacles,
 //! walls and each other), neither phase is already complete, and the
-//! feasibility check passes. Training and held-out-task splits share the
+//! feasibility check passes (base connectivity and
+//! push feasibility, `crate::feasibility::Feasibility`). Training and held-out-task splits share the
 //! training layouts; every (split, env, task) has its own RNG stream.
 
-use crate::feasibility::OccupancyGrid;
+use crate::feasibility::Feasibility;
 use crate::geometry::{point_box_distance, segment_box_distance, table3, Theta};
 use crate::world::{arm_chain, BASE_RADIUS, LINK_LENGTH, LINK_RADIUS, N_JOINTS};
 use crate::PusherError;
@@ -94,7 +95,7 @@ pub fn draw_task(
     rng: &mut Rng,
     obstacles: &[Theta],
     tolerance: f32,
-    grid: &mut OccupancyGrid,
+    grid: &mut Feasibility,
     attempts: usize,
 ) -> Option<Task> {
     for _ in 0..attempts {
@@ -134,7 +135,7 @@ fn layouts(
     envs: usize,
     n: usize,
     tolerance: f32,
-    grid: &mut OccupancyGrid,
+    grid: &mut Feasibility,
 ) -> Result<Vec<Vec<Theta>>, PusherError> {
     (0..envs)
         .map(|e| {
@@ -162,7 +163,7 @@ fn tasks(
     layouts: &[Vec<Theta>],
     per_env: usize,
     tolerance: f32,
-    grid: &mut OccupancyGrid,
+    grid: &mut Feasibility,
 ) -> Result<Vec<Vec<Task>>, PusherError> {
     layouts
         .iter()
@@ -188,7 +189,7 @@ fn tasks(
 impl Suite {
     /// Generate the whole suite of `config` (deterministic in the seed).
     pub fn generate(config: &crate::PusherConfig) -> Result<Self, PusherError> {
-        let mut grid = OccupancyGrid::new(config.grid_cell);
+        let mut grid = Feasibility::new(config.grid_cell);
         let (s, n, tol) = (config.seed, config.n_obstacles, config.goal_tolerance);
         let train_layouts = layouts(s, Split::Train, config.train_envs, n, tol, &mut grid)?;
         let test_layouts = layouts(s, Split::HeldOutEnv, config.test_envs, n, tol, &mut grid)?;

@@ -10,7 +10,8 @@
 //! base, stretched-out arm, object and goal disc clear of the obstacles, walls
 //! and each other, neither phase already complete (end effector or goal not
 //! already within the goal tolerance of the object), and the feasibility
-//! check (robot → object → goal through free space) passing. An invalid one is
+//! check (robot → object → goal through free space, and the object pushable
+//! to the goal: `crate::feasibility::Feasibility`) passing. An invalid one is
 //! rejected and leaves the task unchanged.
 //!
 //! A valid one rebuilds the episode as a reset would with that task on the
@@ -22,7 +23,7 @@
 //! [`TaskRef`](eatc_core::TaskRef) is kept (the next reset reloads the suite's
 //! task). The step count is kept: it is meant to be called right after a reset.
 
-use crate::feasibility::OccupancyGrid;
+use crate::feasibility::Feasibility;
 use crate::geometry::HALF_MAP;
 use crate::geometry::{dist, point_box_distance, point_segment_distance, wall_clearance, Theta};
 use crate::suite::{robot_clear_of_box, Task, CLEARANCE};
@@ -63,7 +64,7 @@ pub(crate) fn placement_valid(
     task: &Task,
     obstacles: &[Theta],
     tolerance: f32,
-    grid: &mut OccupancyGrid,
+    grid: &mut Feasibility,
 ) -> bool {
     let Task {
         robot,
@@ -92,7 +93,7 @@ pub(crate) fn placement_valid(
                 && point_box_distance(object, t) >= OBJECT_RADIUS + CLEARANCE
                 && point_box_distance(goal, t) >= OBJECT_RADIUS + CLEARANCE
         });
-    ok && grid.feasible(obstacles, BASE_RADIUS, robot, object, goal)
+    ok && grid.check(obstacles, robot, object, goal)
 }
 
 impl PusherEnv {
@@ -128,7 +129,8 @@ impl PusherEnv {
         self.ep.phase = 0;
         self.ep.kin = self.world.kin(&START_JOINTS, &[0.0; N_JOINTS]);
         self.ep.start_ee = self.ep.kin.ee;
-        self.ep.prev_dist = dist(self.ep.kin.ee, self.ep.kin.object);
+        self.ep.prev_dist =
+            crate::push::phase_distance(0, self.ep.kin.ee, self.ep.kin.object, task.goal);
         self.stats.accepted += 1;
         Perturbation::Accepted
     }
@@ -198,20 +200,21 @@ mod tests {
             dist(s, ee) < 1e-5,
             "phase 0 starts at the end effector {s:?} vs {ee:?}"
         );
-        assert_eq!(g, [-0.2, 0.1], "phase 0 ends at the object");
+        assert_eq!(
+            g,
+            crate::push::pre_push_point([-0.2, 0.1], [0.3, -0.3]),
+            "phase 0 ends at the pre-push point behind the object"
+        );
         env.phase_endpoints(1, &mut s, &mut g);
         assert_eq!((s, g), ([-0.2, 0.1], [0.3, -0.3]), "phase 1: object → goal");
 
         let mut obs = vec![0.0; obs_dim(env.config().n_rays)];
         env.observe(&mut obs);
-        assert!(
-            dist([obs[0], obs[1]], [0.1, -0.05]) < 1e-5,
-            "base {:?}",
-            &obs[..2]
-        );
-        assert!(dist([obs[16], obs[17]], ee) < 1e-5, "end effector");
-        assert!(dist([obs[18], obs[19]], [-0.2, 0.1]) < 1e-5, "object");
-        assert_eq!([obs[22], obs[23]], [0.3, -0.3], "goal");
+        let m = |i: usize| [obs[i] * HALF_MAP, obs[i + 1] * HALF_MAP];
+        assert!(dist(m(0), [0.1, -0.05]) < 1e-5, "base {:?}", &obs[..2]);
+        assert!(dist(m(16), ee) < 1e-5, "end effector");
+        assert!(dist(m(18), [-0.2, 0.1]) < 1e-5, "object");
+        assert!(dist(m(22), [0.3, -0.3]) < 1e-5, "goal");
         assert_eq!(obs[24], 0.0, "phase flag");
         let mut achieved = [0.0; 2];
         env.achieved_goal(&mut achieved);
@@ -307,14 +310,23 @@ mod tests {
         for (j, y) in [-0.375, -0.125, 0.125, 0.375].into_iter().enumerate() {
             wall[4 * j..4 * j + 4].copy_from_slice(&[0.0, y, 0.02, 0.3]);
         }
-        let left = [-0.3, -0.3, -0.15, 0.2, -0.3, 0.1];
+        let left = [-0.3, -0.3, -0.25, 0.2, -0.35, 0.0];
         assert_eq!(env.set_task_params(&left), Perturbation::Accepted);
         assert_eq!(env.set_params(&wall), Perturbation::Accepted);
-        let right_robot = [0.3, -0.3, -0.15, 0.2, -0.3, 0.1];
+        let right_robot = [0.3, -0.3, -0.25, 0.2, -0.35, 0.0];
         assert_eq!(
             env.set_task_params(&right_robot),
             Perturbation::RevertedInfeasible,
             "a robot cut off from the object must be rejected"
+        );
+        // an object too close to the wall to be pushed away from it (the
+        // robot cannot stand behind it) is rejected although the base can
+        // reach it: push feasibility
+        let jammed = [-0.3, -0.3, -0.15, 0.2, -0.3, 0.1];
+        assert_eq!(
+            env.set_task_params(&jammed),
+            Perturbation::RevertedInfeasible,
+            "an object that cannot be pushed to the goal must be rejected"
         );
     }
 }

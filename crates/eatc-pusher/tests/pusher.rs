@@ -8,6 +8,11 @@ use eatc_core::{
 };
 use eatc_pusher::feasibility::OccupancyGrid;
 use eatc_pusher::geometry::{point_box_distance, table3, wall_clearance, HALF_MAP};
+use eatc_pusher::observation::{
+    obs_dim, BASE_TO_OBJECT, EE_TO_OBJECT, EE_TO_PRE_PUSH, FIXED_DIM, OBJECT_TO_GOAL,
+    POSITION_SCALE,
+};
+use eatc_pusher::push::{phase_distance, pre_push_point, PRE_PUSH_OFFSET};
 use eatc_pusher::{
     arm_clearance, PusherConfig, PusherEnv, PusherError, ScriptedPusher, BASE_RADIUS, GOAL_REWARD,
     OBJECT_RADIUS,
@@ -149,7 +154,7 @@ fn object_does_not_penetrate_obstacles_and_base_stays_in_the_map() {
 
 #[test]
 fn pushing_the_object_into_an_obstacle_or_a_wall_keeps_it_out() {
-    // the scripted pusher ignores obstacles: put a box between object and goal and
+    // the obstacle-blind scripted pusher: put a box between object and goal and
     // let it shove the object against the box, then against the walls
     let mut env = PusherEnv::new(PusherConfig {
         n_obstacles: 1,
@@ -160,7 +165,7 @@ fn pushing_the_object_into_an_obstacle_or_a_wall_keeps_it_out() {
     let mut rng = rng_from_seed(0);
     let mut obs = vec![0.0; env.spec().observation.flat_dim()];
     let mut act = [0.0; 6];
-    let mut ctl = ScriptedPusher::new();
+    let mut ctl = ScriptedPusher::obstacle_blind();
     let (mut contacts, mut worst) = (0, f32::INFINITY);
     for k in 0..12 {
         env.reset(task(0, k), &mut rng, &mut obs);
@@ -457,7 +462,13 @@ fn goal_space_context_and_phase_endpoints() {
     let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
     env.phase_endpoints(0, &mut a, &mut b);
     assert_eq!(a, env.robot_state().ee);
-    assert_eq!(b, t.object);
+    assert_eq!(
+        b,
+        pre_push_point(t.object, t.goal),
+        "phase 0 ends behind the object"
+    );
+    let off = ((b[0] - t.object[0]).powi(2) + (b[1] - t.object[1]).powi(2)).sqrt();
+    assert!((off - PRE_PUSH_OFFSET).abs() < 1e-5);
     env.phase_endpoints(1, &mut a, &mut b);
     assert_eq!((a, b), (t.object, t.goal));
     let mut g = [0.0; 2];
@@ -479,6 +490,10 @@ fn goal_space_context_and_phase_endpoints() {
 
 #[test]
 fn exploration_term_is_potential_based() {
+    // every step's reward is scale · (Φ_p(s_{t−1}) − Φ_p(s_t)) / 0.05 with p the
+    // phase the step started in (+150 on success), so the sum telescopes to
+    // Φ_0(start) − Φ_0(key step) + Φ_1(key step) − Φ_1(end): checked along the
+    // scripted pusher's solved episodes, through the phase switch
     let scale = 0.3;
     let mut env = PusherEnv::new(PusherConfig {
         n_obstacles: 0,
@@ -487,22 +502,152 @@ fn exploration_term_is_potential_based() {
     .unwrap();
     let mut rng = rng_from_seed(0);
     let mut obs = vec![0.0; env.spec().observation.flat_dim()];
-    env.reset(task(1, 1), &mut rng, &mut obs);
-    let s0 = env.robot_state();
-    let d0 = ((s0.ee[0] - s0.object[0]).powi(2) + (s0.ee[1] - s0.object[1]).powi(2)).sqrt();
-    let mut total = 0.0;
-    for _ in 0..40 {
-        total += env
-            .step(&[-0.5, -0.5, 0.2, 0.0, 0.0, 0.0], &mut rng, &mut obs)
-            .reward;
+    let mut act = [0.0; 6];
+    let mut ctl = ScriptedPusher::new();
+    let phi = |env: &PusherEnv, p: usize| {
+        let s = env.robot_state();
+        phase_distance(p, s.ee, s.object, env.goal())
+    };
+    let mut solved = 0;
+    for k in 0..3 {
+        env.reset(task(1, k), &mut rng, &mut obs);
+        ctl.reset();
+        let (mut total, mut expect) = (0.0f64, 0.0f64);
+        let start = phi(&env, 0);
+        let mut switched_at = None;
+        loop {
+            let p = env.phase();
+            let before = phi(&env, p);
+            ctl.act(&env, &mut act);
+            let out = env.step(&act, &mut rng, &mut obs);
+            let r = scale * (before - phi(&env, p)) / 0.05
+                + if out.success { GOAL_REWARD } else { 0.0 };
+            assert!(
+                (out.reward - r).abs() < 1e-3,
+                "step reward {} vs {r}",
+                out.reward
+            );
+            total += f64::from(out.reward);
+            if p == 0 && env.phase() >= 1 {
+                switched_at = Some((phi(&env, 0), phi(&env, 1)));
+            }
+            if out.success || out.truncated {
+                let end = phi(&env, 1);
+                if let Some((d0, d1)) = switched_at {
+                    expect = f64::from(scale * (start - d0 + d1 - end) / 0.05);
+                }
+                if out.success {
+                    solved += 1;
+                    expect += f64::from(GOAL_REWARD);
+                }
+                break;
+            }
+        }
+        assert!(
+            switched_at.is_some(),
+            "task {k}: the key step was not reached"
+        );
+        assert!(
+            (total - expect).abs() < 1e-2,
+            "task {k}: {total} vs {expect}"
+        );
     }
-    assert_eq!(env.phase(), 0, "the test expects to stay in phase 0");
-    let s = env.robot_state();
-    let d = ((s.ee[0] - s.object[0]).powi(2) + (s.ee[1] - s.object[1]).powi(2)).sqrt();
+    assert!(solved >= 2, "only {solved}/3 solved");
+}
+
+/// Drive the base straight at `dir` (arm held) until the end effector comes
+/// within the goal tolerance of the object; the phase then.
+fn phase_on_arrival(env: &mut PusherEnv, dir: [f32; 2]) -> usize {
+    let mut rng = rng_from_seed(0);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    for _ in 0..200 {
+        env.step(&[dir[0], dir[1], 0.0, 0.0, 0.0, 0.0], &mut rng, &mut obs);
+        let s = env.robot_state();
+        let d = ((s.ee[0] - s.object[0]).powi(2) + (s.ee[1] - s.object[1]).powi(2)).sqrt();
+        if d <= 0.045 {
+            return env.phase();
+        }
+    }
+    panic!("the end effector never reached the object");
+}
+
+#[test]
+fn key_step_requires_the_pushing_side() {
+    let mut env = PusherEnv::new(PusherConfig {
+        n_obstacles: 0,
+        ..small(4)
+    })
+    .unwrap();
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    let mut rng = rng_from_seed(0);
+    // robot at the origin, arm along +y (end effector at y = 0.125), the
+    // object above it: arriving from below is the pushing side for a goal
+    // above the object, the wrong side for a goal to its left or below it
+    for (goal, want) in [([0.0, 0.4], 1), ([-0.3, 0.22], 0), ([0.25, 0.25], 0)] {
+        env.reset(task(0, 0), &mut rng, &mut obs);
+        let p = [0.0, 0.0, 0.0, 0.22, goal[0], goal[1]];
+        assert_eq!(
+            env.set_task_params(&p),
+            Perturbation::Accepted,
+            "goal {goal:?}"
+        );
+        assert_eq!(env.phase(), 0);
+        assert_eq!(
+            phase_on_arrival(&mut env, [0.0, 1.0]),
+            want,
+            "goal {goal:?}: the key step is {}",
+            if want == 1 {
+                "due"
+            } else {
+                "not due (wrong side)"
+            }
+        );
+        assert_eq!(env.on_pushing_side(), want == 1);
+    }
+}
+
+#[test]
+fn scripted_pusher_solves_tasks_among_obstacles() {
+    // 24 fixed training tasks with the default 6 obstacles (8 environments × 3)
+    let mut env = PusherEnv::new(PusherConfig {
+        seed: 21,
+        train_envs: 8,
+        tasks_per_train_env: 3,
+        ..small(21)
+    })
+    .unwrap();
+    let mut rng = rng_from_seed(0);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    let mut act = [0.0; 6];
+    let (mut planned, mut blind) = (ScriptedPusher::new(), ScriptedPusher::obstacle_blind());
+    let (mut solved, mut solved_blind) = (0, 0);
+    for e in 0..8 {
+        for k in 0..3 {
+            for (ctl, count) in [(&mut planned, &mut solved), (&mut blind, &mut solved_blind)] {
+                env.reset(task(e, k), &mut rng, &mut obs);
+                ctl.reset();
+                loop {
+                    ctl.act(&env, &mut act);
+                    let out = env.step(&act, &mut rng, &mut obs);
+                    if out.success {
+                        *count += 1;
+                        break;
+                    }
+                    if out.truncated {
+                        break;
+                    }
+                }
+            }
+        }
+    }
+    assert!(planned.has_plan(), "the last task had an object path");
     assert!(
-        (total - scale * (d0 - d) / 0.05).abs() < 1e-3,
-        "{total} vs {}",
-        scale * (d0 - d) / 0.05
+        solved * 2 >= 24,
+        "the planned pusher solved only {solved}/24 (blind {solved_blind}/24)"
+    );
+    assert!(
+        solved > solved_blind,
+        "planning should beat the obstacle-blind pusher: {solved} vs {solved_blind}"
     );
 }
 
@@ -583,7 +728,8 @@ fn observation_layout_and_ray_casts() {
     .unwrap();
     let mut rng = rng_from_seed(0);
     let dim = env.spec().observation.flat_dim();
-    assert_eq!(dim, 53);
+    assert_eq!(dim, obs_dim(16));
+    assert_eq!(dim, 61);
     let mut obs = vec![0.0; dim];
     env.reset(task(0, 0), &mut rng, &mut obs);
     let s = env.robot_state();
@@ -591,12 +737,31 @@ fn observation_layout_and_ray_casts() {
     let theta = [s.base[0] + 0.1, s.base[1], 0.02, 0.04];
     assert_eq!(env.set_params(&theta), Perturbation::Accepted);
     env.observe(&mut obs);
-    assert_eq!(&obs[0..2], &s.base);
-    assert_eq!(&obs[16..18], &s.ee);
-    assert_eq!(&obs[18..20], &s.object);
-    assert_eq!(&obs[22..24], &env.goal());
+    let close = |i: usize, want: [f32; 2], what: &str| {
+        let got = [obs[i] * POSITION_SCALE, obs[i + 1] * POSITION_SCALE];
+        assert!(
+            (got[0] - want[0]).abs() < 1e-5 && (got[1] - want[1]).abs() < 1e-5,
+            "{what}: {got:?} want {want:?}"
+        );
+    };
+    let rel = |a: [f32; 2], b: [f32; 2]| [b[0] - a[0], b[1] - a[1]];
+    close(0, s.base, "base");
+    close(16, s.ee, "end effector");
+    close(18, s.object, "object");
+    close(22, env.goal(), "goal");
     assert_eq!(obs[24], 0.0);
-    let rays = &obs[25..41];
+    // the pushing-relevant relative vectors
+    close(EE_TO_OBJECT, rel(s.ee, s.object), "ee → object");
+    close(OBJECT_TO_GOAL, rel(s.object, env.goal()), "object → goal");
+    close(BASE_TO_OBJECT, rel(s.base, s.object), "base → object");
+    let pre = pre_push_point(s.object, env.goal());
+    close(EE_TO_PRE_PUSH, rel(s.ee, pre), "ee → pre-push point");
+    // the pre-push point lies behind the object, on the far side from the goal
+    let (og, op) = (rel(s.object, env.goal()), rel(s.object, pre));
+    assert!(og[0] * op[0] + og[1] * op[1] < 0.0);
+    // every position-like value is within the unit range scale
+    assert!(obs[..FIXED_DIM].iter().all(|v| v.abs() <= 2.0), "{obs:?}");
+    let rays = &obs[FIXED_DIM..FIXED_DIM + 16];
     assert!(
         (rays[0] - 0.09 / 0.5).abs() < 1e-5,
         "ray 0 reads {}",
@@ -610,10 +775,11 @@ fn observation_layout_and_ray_casts() {
         "ray 12 reads {} want {down}",
         rays[12]
     );
-    // nearest obstacle, relative
-    assert!((obs[41] - 0.1).abs() < 1e-6 && obs[42].abs() < 1e-6);
-    assert_eq!(&obs[43..45], &[0.02, 0.04]);
-    assert_eq!(&obs[45..53], &[0.0; 8], "absent obstacles read zero");
+    // nearest obstacle, relative to the base and scaled
+    let near = FIXED_DIM + 16;
+    close(near, [0.1, 0.0], "nearest obstacle");
+    assert!((obs[near + 2] - 0.02 / 0.3).abs() < 1e-6 && (obs[near + 3] - 0.04 / 0.3).abs() < 1e-6);
+    assert_eq!(&obs[near + 4..], &[0.0; 8], "absent obstacles read zero");
     let mut pobs = vec![0.0; env.perturbation_obs_dim()];
     env.perturbation_obs(&mut pobs);
     assert_eq!(&pobs[0..2], &s.base);
