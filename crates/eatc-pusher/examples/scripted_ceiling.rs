@@ -35,6 +35,18 @@ fn run(env: &mut PusherEnv, tasks: &[TaskRef]) -> (usize, usize, usize) {
                 break;
             }
             if out.truncated {
+                if std::env::var_os("VERBOSE").is_some() {
+                    let s = env.robot_state();
+                    eprintln!(
+                        "{t:?} failed: {} base {:?} ee {:?} object {:?} goal {:?} joints {:?}",
+                        ctl.summary(),
+                        s.base,
+                        s.ee,
+                        s.object,
+                        env.goal(),
+                        s.joints
+                    );
+                }
                 break;
             }
         }

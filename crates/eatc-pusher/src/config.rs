@@ -51,7 +51,9 @@ pub struct PusherConfig {
     /// Scale of the exploration reward term (SPEC §3): 0.3 for EAT-C, ALP-GMM and
     /// POET, 8.0 for HRL, VDS and Ecological RL (paper App. B). Default 0.3.
     /// The term is `exploration_scale · (d_{t−1} − d_t) / 0.05` with d the
-    /// distance of the current phase (end effector → object, then object → goal).
+    /// shaping distance of the current phase (`crate::push::phase_distance`:
+    /// end effector → pre-push point behind the object, then object → goal
+    /// plus that).
     pub exploration_scale: f32,
     /// β of paper Eq. 5: every Δθ component is clipped to `±β · max(|min|, |max|)`
     /// of its Table 3 range before it is applied. Default 0.2 (so the Table 3

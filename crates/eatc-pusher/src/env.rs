@@ -3,14 +3,15 @@
 //!
 //! Rewards (SPEC §4.2). The environment's own reward is the exploration term
 //! plus 150 once, on the step the object first comes within ε = 0.05 of the
-//! goal (`terminated = success = true`). Reaching the object vicinity
-//! (‖ee − obj‖ ≤ 0.05) advances the phase 0 → 1 but gives no environment reward:
-//! it is phase 0's target, and the trainer pays 150/2^k for every reached
-//! sub-goal *and* phase target through [`GoalEnv::subgoal_reward`] (kept at its
-//! default 150/2^k), so paying it here too would count it twice.
+//! goal (`terminated = success = true`). The key step (phase 0 → 1) is the end
+//! effector within ε of the object *on its pushing side* (`crate::push`); it
+//! gives no environment reward: it is phase 0's target, and the trainer pays
+//! 150/2^k for every reached sub-goal and phase target through
+//! [`GoalEnv::subgoal_reward`] (kept at its default 150/2^k).
 //!
 //! Exploration term: potential-based shaping on the current phase's distance d
-//! (end effector → object in phase 0, object → goal in phase 1):
+//! ([`crate::push::phase_distance`]: end effector → pre-push point around the
+//! object in phase 0; object → goal plus that in phase 1):
 //! `r_explore = exploration_scale · (d_{t−1} − d_t) / 0.05`, evaluated within
 //! the phase the step started in (no jump when the phase changes). It sums to
 //! `exploration_scale · (d_0 − d_T) / 0.05` over a phase, so it guides

@@ -35,10 +35,12 @@
 //!
 //! Modules: `config` ([`PusherConfig`]), `env` (reset, step, phases, rewards),
 //! `world` (the rapier scene), [`suite`] (seeded layouts and tasks),
-//! [`feasibility`] (occupancy grid + BFS), [`observation`], `perturb`
+//! [`feasibility`] (occupancy grid + BFS, and the push-feasibility check),
+//! [`push`] (pre-push point, pushing-side key step, shaping distances),
+//! [`plan`] (object and base path planning), [`observation`], `perturb`
 //! (environment generator and θ access), `task_params` (start, object and
 //! goal as parameters for ALP-GMM "control all"), `state` (save/restore), `render`,
-//! [`scripted`] (the scripted controller of the solvability test).
+//! [`scripted`] (the obstacle-aware scripted pusher: the solvability ceiling).
 
 mod config;
 mod env;

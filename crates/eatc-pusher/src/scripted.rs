@@ -130,6 +130,19 @@ impl ScriptedPusher {
         self.planned && !self.waypoints.is_empty()
     }
 
+    /// A one-line summary of the controller's state (mode, waypoint, plan),
+    /// for diagnostics.
+    pub fn summary(&self) -> String {
+        format!(
+            "{:?} waypoint {}/{} replans {} next {:?}",
+            self.mode,
+            self.next,
+            self.waypoints.len(),
+            self.replans,
+            self.waypoints.get(self.next)
+        )
+    }
+
     fn plan(&mut self, env: &PusherEnv, object: [f32; 2]) {
         let goal = env.goal();
         if !self
