@@ -3,21 +3,22 @@
 //!
 //! Rewards (SPEC §4.2). The environment's own reward is the exploration term
 //! plus 150 once, on the step the object first comes within ε = 0.05 of the
-//! goal (`terminated = success = true`). Reaching the object vicinity
-//! (‖ee − obj‖ ≤ 0.05) advances the phase 0 → 1 but gives no environment reward:
-//! it is phase 0's target, and the trainer pays 150/2^k for every reached
-//! sub-goal *and* phase target through [`GoalEnv::subgoal_reward`] (kept at its
-//! default 150/2^k), so paying it here too would count it twice.
+//! goal (`terminated = success = true`). The key step (phase 0 → 1) is the end
+//! effector within ε of the object *on its pushing side* (`crate::push`); it
+//! gives no environment reward: it is phase 0's target, and the trainer pays
+//! 150/2^k for every reached sub-goal and phase target through
+//! [`GoalEnv::subgoal_reward`] (kept at its default 150/2^k).
 //!
 //! Exploration term: potential-based shaping on the current phase's distance d
-//! (end effector → object in phase 0, object → goal in phase 1):
+//! ([`crate::push::phase_distance`]: end effector → pre-push point around the
+//! object in phase 0; object → goal plus that in phase 1):
 //! `r_explore = exploration_scale · (d_{t−1} − d_t) / 0.05`, evaluated within
 //! the phase the step started in (no jump when the phase changes). It sums to
 //! `exploration_scale · (d_0 − d_T) / 0.05` over a phase, so it guides
 //! exploration without changing which policies are optimal.
 
 use crate::config::PusherConfig;
-use crate::feasibility::OccupancyGrid;
+use crate::feasibility::Feasibility;
 use crate::geometry::{dist, Theta};
 use crate::observation::{obs_dim, write_obs, Rays};
 use crate::suite::{Suite, Task};
@@ -99,7 +100,8 @@ pub struct PusherEnv {
     pub(crate) world: World,
     pub(crate) ep: Episode,
     pub(crate) rays: Rays,
-    pub(crate) grid: OccupancyGrid,
+    /// The feasibility check (connectivity and push feasibility).
+    pub(crate) grid: Feasibility,
     pub(crate) perturbation_space: Space,
     pub(crate) param_space: Space,
     pub(crate) stats: PerturbationStats,
@@ -170,7 +172,7 @@ impl PusherEnv {
         };
         let mut env = PusherEnv {
             rays: Rays::new(config.n_rays, config.ray_range),
-            grid: OccupancyGrid::new(config.grid_cell),
+            grid: Feasibility::new(config.grid_cell),
             perturbation_space: Space::uniform_box(4 * crate::observation::NEAREST, -1.0, 1.0),
             param_space,
             stats: PerturbationStats::default(),
@@ -247,12 +249,22 @@ impl PusherEnv {
         self.stats
     }
 
+    /// The shaping distance of `phase` ([`crate::push::phase_distance`]).
     fn phase_distance(&self, phase: usize) -> f32 {
         let k = &self.ep.kin;
-        match phase {
-            0 => dist(k.ee, k.object),
-            _ => dist(k.object, self.ep.task.goal),
-        }
+        crate::push::phase_distance(phase, k.ee, k.object, self.ep.task.goal)
+    }
+
+    /// Whether the end effector is within the goal tolerance of the object and
+    /// on its pushing side for the goal (the key step, `crate::push`).
+    pub fn on_pushing_side(&self) -> bool {
+        let k = &self.ep.kin;
+        crate::push::on_pushing_side(
+            k.ee,
+            k.object,
+            self.ep.task.goal,
+            self.config.goal_tolerance,
+        )
     }
 
     /// Load `task`: restore the pristine world, set the layout, place robot and
@@ -358,11 +370,11 @@ impl PusherEnv {
         };
         let tol = self.config.goal_tolerance;
         if !already_done {
-            if self.ep.phase == 0 && self.phase_distance(0) <= tol {
+            if self.ep.phase == 0 && self.on_pushing_side() {
                 self.ep.phase = 1;
             }
             // the success condition is the object at the goal, whichever body pushed it
-            if self.phase_distance(1) <= tol {
+            if dist(self.ep.kin.object, self.ep.task.goal) <= tol {
                 self.ep.phase = 2;
                 reward += GOAL_REWARD;
             }
@@ -447,11 +459,15 @@ impl GoalEnv for PusherEnv {
         out.copy_from_slice(&p);
     }
 
-    /// Phase 0: end effector at reset → object; phase 1: object → goal.
+    /// Phase 0: end effector at reset → the pre-push point behind the object
+    /// at reset (`crate::push`); phase 1: object → goal.
     fn phase_endpoints(&self, p: usize, start: &mut [f32], target: &mut [f32]) {
         let t = &self.ep.task;
         let (s, g) = match p {
-            0 => (self.ep.start_ee, t.object),
+            0 => (
+                self.ep.start_ee,
+                crate::push::pre_push_point(t.object, t.goal),
+            ),
             1 => (t.object, t.goal),
             _ => panic!("pusher has 2 phases, asked for phase {p}"),
         };
