@@ -243,3 +243,32 @@ impl RunConfig {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `config.toml` records the grid network's view width the agent is built
+    /// with (it used to say 300 while the wiring used 325).
+    #[test]
+    fn recorded_grid_view_width_is_the_gridworld_view() {
+        for preset in [Preset::Smoke, Preset::Small, Preset::Medium, Preset::Paper] {
+            let c = RunConfig::preset_for_env(preset, "gridworld-salad");
+            let g = c.discrete_sac.grid_net.expect("the grid network");
+            assert_eq!(g.view_dim, eatc_gridworld::VIEW_LEN, "{preset:?}");
+        }
+    }
+
+    #[test]
+    fn paper_preset_gives_the_gridworld_ten_million_steps() {
+        let grid = RunConfig::preset_for_env(Preset::Paper, "gridworld-hunting");
+        assert_eq!(grid.trainer.total_env_steps, 10_000_000);
+        let pusher = RunConfig::preset_for_env(Preset::Paper, "pusher");
+        assert_eq!(pusher.trainer.total_env_steps, 1_000_000);
+        let medium = RunConfig::preset_for_env(Preset::Medium, "pusher");
+        assert_eq!(
+            (medium.trainer.total_env_steps, medium.trainer.eval_every, medium.trainer.eval_tasks),
+            (1_000_000, 50_000, 100)
+        );
+    }
+}
