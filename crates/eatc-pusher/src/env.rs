@@ -88,6 +88,8 @@ pub struct PerturbationStats {
     pub accepted: u64,
     /// Proposals reverted because they were infeasible (overlap or no path).
     pub reverted: u64,
+    /// Proposals reverted because they covered a pending sub-goal.
+    pub protected: u64,
 }
 
 /// The 2D pusher environment (SPEC §4.2): a holonomic base with a 4-joint arm
@@ -443,6 +445,12 @@ impl eatc_core::Env for PusherEnv {
 impl GoalEnv for PusherEnv {
     fn phases(&self) -> usize {
         2
+    }
+
+    /// The environment pays [`GOAL_REWARD`] on the solving step; the trainer
+    /// adds no second 150 on top.
+    fn success_reward(&self) -> f32 {
+        GOAL_REWARD
     }
 
     fn phase(&self) -> usize {

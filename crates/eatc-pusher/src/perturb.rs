@@ -94,6 +94,34 @@ impl Perturbable for PusherEnv {
     }
 
     fn perturb(&mut self, b: &[f32]) -> Perturbation {
+        let (candidate, changed) = self.proposal(b);
+        self.try_apply(&candidate, &changed)
+    }
+
+    /// Also reverts ([`Perturbation::RevertedProtected`]) a proposal that
+    /// moves an obstacle to within the object's radius plus the clearance of
+    /// a protected point — a pending sub-goal (an end-effector position in
+    /// phase 0, an object position in phase 1), given as `(x, y)` pairs.
+    fn perturb_protecting(&mut self, b: &[f32], protected: &[f32]) -> Perturbation {
+        let (candidate, changed) = self.proposal(b);
+        let covers = candidate.iter().zip(&changed).any(|(t, &c)| {
+            c && protected
+                .chunks_exact(2)
+                .any(|g| point_box_distance([g[0], g[1]], t) < OBJECT_RADIUS + CLEARANCE)
+        });
+        if covers {
+            self.stats.protected += 1;
+            tracing::trace!("pusher: perturbation covering a pending sub-goal reverted");
+            return Perturbation::RevertedProtected;
+        }
+        self.try_apply(&candidate, &changed)
+    }
+}
+
+impl PusherEnv {
+    /// The θ a generator action `b` proposes (Eq. 5 clipping) and which
+    /// obstacles it moves.
+    fn proposal(&self, b: &[f32]) -> (Vec<Theta>, Vec<bool>) {
         assert_eq!(
             b.len(),
             4 * NEAREST,
@@ -125,7 +153,7 @@ impl Perturbable for PusherEnv {
                 candidate[i][k] = v;
             }
         }
-        self.try_apply(&candidate, &changed)
+        (candidate, changed)
     }
 }
 

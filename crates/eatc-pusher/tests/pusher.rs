@@ -792,3 +792,54 @@ fn env_and_state_can_cross_threads() {
     send::<PusherEnv>();
     send::<eatc_pusher::PusherState>();
 }
+
+/// A proposal that would move an obstacle onto a pending sub-goal is
+/// reverted as protected; the same proposal without protection is accepted.
+#[test]
+fn perturbations_never_cover_a_protected_subgoal() {
+    let mut env = PusherEnv::new(PusherConfig {
+        eg_beta: 0.05,
+        ..small(12)
+    })
+    .unwrap();
+    let spec = env.spec().clone();
+    let mut rng = rng_from_seed(5);
+    let mut obs = vec![0.0; spec.observation.flat_dim()];
+    let mut b = vec![0.0; 12];
+    let (mut protected, mut checked) = (0, 0);
+    for t in 0..8 {
+        env.reset(task(t % 4, t % 6), &mut rng, &mut obs);
+        let state = env.save_state();
+        for _ in 0..30 {
+            env.restore_state(&state);
+            env.perturbation_space().clone().sample(&mut rng, &mut b);
+            let before = env.obstacles().to_vec();
+            if env.perturb(&b) != Perturbation::Accepted {
+                continue;
+            }
+            // protect the centre of an obstacle the proposal moved
+            let Some(moved) = env
+                .obstacles()
+                .iter()
+                .zip(&before)
+                .find(|(a, o)| a != o)
+                .map(|(a, _)| *a)
+            else {
+                continue;
+            };
+            env.restore_state(&state);
+            let goal = [moved[0], moved[1]];
+            assert!(point_box_distance(goal, &moved) < 0.01);
+            checked += 1;
+            match env.perturb_protecting(&b, &goal) {
+                Perturbation::RevertedProtected => {
+                    protected += 1;
+                    assert_eq!(env.obstacles(), &before[..], "a refused proposal is undone");
+                }
+                other => panic!("covering proposal {other:?}"),
+            }
+        }
+    }
+    assert!(checked > 5 && protected == checked, "{protected}/{checked}");
+    assert_eq!(env.perturbation_stats().protected, protected as u64);
+}
