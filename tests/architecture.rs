@@ -65,6 +65,16 @@ fn core_depends_on_no_workspace_crate_and_no_numerics() {
 }
 
 #[test]
+fn tensor_depends_on_no_workspace_crate() {
+    let deps = workspace_deps();
+    let tensor = &deps["eatc-tensor"];
+    assert!(
+        tensor.iter().all(|d| !d.starts_with("eatc")),
+        "eatc-tensor is a leaf a tensor user can depend on alone; it depends on {tensor:?}"
+    );
+}
+
+#[test]
 fn simulators_never_depend_on_learners() {
     let deps = workspace_deps();
     for sim in SIMULATORS {

@@ -76,7 +76,7 @@ fn main() {
         other => panic!("unknown --variant `{other}` (sac-critic | grid)"),
     };
     let batch = 256;
-    let mut rng = eatc_core::rng_from_seed(0);
+    let mut rng = eatc_tensor::rng_from_seed(0);
     let mut store = ParamStore::new();
     let net = Mlp::with_activations(
         &mut store,

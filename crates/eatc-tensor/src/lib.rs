@@ -10,7 +10,7 @@
 //! use eatc_tensor::{Activation, Adam, AdamConfig, Graph, Mlp, ParamStore, Threads};
 //!
 //! // Fit y = 2x - 1 on 16 points with a tiny MLP.
-//! let mut rng = eatc_core::rng_from_seed(0);
+//! let mut rng = eatc_tensor::rng_from_seed(0);
 //! let mut store = ParamStore::new();
 //! let net = Mlp::with_activations(
 //!     &mut store, "net", &[1, 16, 1], Activation::Tanh, Activation::Identity, &mut rng,
@@ -97,7 +97,6 @@ mod optim;
 mod param;
 mod threads;
 
-pub use eatc_core::Rng;
 pub use error::TensorError;
 pub use faer::Par;
 pub use graph::{Graph, Var};
@@ -106,6 +105,19 @@ pub use nn::{Activation, InferBuffers, Linear, Mlp};
 pub use optim::{Adam, AdamConfig, WeightDecay};
 pub use param::{ParamId, ParamStore, SaveLayout};
 pub use threads::Threads;
+
+/// The random-number generator every initialiser takes: ChaCha8, seeded with
+/// [`rng_from_seed`]. The same type as `eatc_core::Rng`, so a caller passes
+/// one generator to both crates; `eatc-tensor` names `rand_chacha` itself and
+/// depends on no workspace crate.
+pub type Rng = rand_chacha::ChaCha8Rng;
+
+/// Make an [`Rng`] from a seed (`SeedableRng::seed_from_u64`, as
+/// `eatc_core::rng_from_seed`).
+pub fn rng_from_seed(seed: u64) -> Rng {
+    use rand::SeedableRng;
+    Rng::seed_from_u64(seed)
+}
 
 #[cfg(test)]
 mod send_tests {

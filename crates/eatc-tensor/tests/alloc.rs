@@ -59,7 +59,7 @@ fn training_steps_do_not_allocate_after_warm_up() {
 }
 
 fn steady_state(sizes: &[usize], batch: usize) {
-    let mut rng = eatc_core::rng_from_seed(1);
+    let mut rng = eatc_tensor::rng_from_seed(1);
     let mut store = ParamStore::new();
     let net = Mlp::with_activations(
         &mut store,

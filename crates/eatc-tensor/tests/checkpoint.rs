@@ -6,7 +6,7 @@ use eatc_tensor::{Activation, Mlp, ParamStore, SaveLayout, TensorError};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
 fn actor() -> (ParamStore, Mlp) {
-    let mut rng = eatc_core::rng_from_seed(5);
+    let mut rng = eatc_tensor::rng_from_seed(5);
     let mut store = ParamStore::new();
     let mlp = Mlp::with_activations(
         &mut store,
@@ -31,7 +31,7 @@ fn save_load_roundtrip_is_bit_exact() {
     let path = tmp("roundtrip.safetensors");
     store.save(&path).unwrap();
     let (mut other, _) = {
-        let mut rng = eatc_core::rng_from_seed(6);
+        let mut rng = eatc_tensor::rng_from_seed(6);
         let mut s = ParamStore::new();
         let m = Mlp::with_activations(
             &mut s,

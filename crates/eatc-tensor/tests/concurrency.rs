@@ -12,7 +12,7 @@ struct Critic {
 
 impl Critic {
     fn new(seed: u64) -> Self {
-        let mut rng = eatc_core::rng_from_seed(seed);
+        let mut rng = eatc_tensor::rng_from_seed(seed);
         let mut store = ParamStore::new();
         let net = Mlp::with_activations(
             &mut store,

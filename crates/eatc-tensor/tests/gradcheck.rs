@@ -50,7 +50,7 @@ fn contract(g: &Graph, out: Var, r: &[f32]) -> f64 {
 
 /// Check d(Σ R ⊙ build(inputs)) / d inputs against central differences.
 fn check(name: &str, inputs: &[Input], build: impl Fn(&mut Graph, &[Var]) -> Var) {
-    let mut rng = eatc_core::rng_from_seed(99);
+    let mut rng = eatc_tensor::rng_from_seed(99);
     let mut g = Graph::new(Threads::Single);
     let mut store = ParamStore::new();
     let make = |g: &mut Graph, ins: &[Input]| -> Vec<Var> {
@@ -105,7 +105,7 @@ fn check(name: &str, inputs: &[Input], build: impl Fn(&mut Graph, &[Var]) -> Var
 }
 
 fn rng() -> eatc_tensor::Rng {
-    eatc_core::rng_from_seed(7)
+    eatc_tensor::rng_from_seed(7)
 }
 
 #[test]
@@ -281,7 +281,7 @@ fn unary_ops() {
 #[test]
 fn reductions() {
     let mut r = rng();
-    let x = || input(&mut eatc_core::rng_from_seed(3), 4, 3, -1.0, 1.0, 0.0);
+    let x = || input(&mut eatc_tensor::rng_from_seed(3), 4, 3, -1.0, 1.0, 0.0);
     let _ = &mut r;
     check("sum_all", &[x()], |g, v| g.sum_all(v[0]));
     check("mean_all", &[x()], |g, v| g.mean_all(v[0]));

@@ -4,7 +4,7 @@ use eatc_tensor::{Activation, Graph, InferBuffers, Mlp, ParamStore, Threads};
 
 #[test]
 fn pytorch_default_init_bounds_and_names() {
-    let mut rng = eatc_core::rng_from_seed(3);
+    let mut rng = eatc_tensor::rng_from_seed(3);
     let mut store = ParamStore::new();
     let mlp = Mlp::new(
         &mut store,
@@ -50,7 +50,7 @@ fn pytorch_default_init_bounds_and_names() {
 
 #[test]
 fn inference_matches_the_graph_forward() {
-    let mut rng = eatc_core::rng_from_seed(4);
+    let mut rng = eatc_tensor::rng_from_seed(4);
     let mut store = ParamStore::new();
     for depth in [1usize, 2, 3] {
         let mut sizes = vec![5];
