@@ -18,12 +18,12 @@
 //! (clip it into the action space before applying it — `Perturbable::perturb`
 //! does — and record the unclipped value, so the log-likelihood is exact).
 
-use crate::checkpoint::{self, Arrays};
+use crate::checkpoint::{self, export_adam, import_adam, Arrays};
 use crate::common::{guard, guard_param, tensor_err, ActMode};
 use crate::config::A2cConfig;
 use crate::math::{fill_standard_normal, n_step_returns, HALF_LN_2PI};
 use crate::nets::{InferScratch, Net};
-use crate::optim::{adam_step, export_adam, import_adam};
+use crate::optim::adam_step;
 use crate::RlError;
 use eatc_core::{Rng, Space};
 use eatc_tensor::{Adam, AdamConfig, Graph, ParamId, ParamStore, SaveLayout, Threads};

@@ -14,7 +14,6 @@
 //! [`RlError::Checkpoint`] naming the file and tensor.
 
 use crate::common::tensor_err;
-use crate::optim::{export_adam, import_adam};
 use crate::replay::ReplayBuffer;
 use crate::RlError;
 use eatc_tensor::{Adam, ParamStore};
@@ -22,6 +21,52 @@ use safetensors::{Dtype, SafeTensors};
 use serde::{de::DeserializeOwned, Serialize};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+
+/// The moments of `opt` (in `optim.safetensors`) as named arrays `"{prefix}.m.{param}"`,
+/// `"{prefix}.v.{param}"`.
+pub(crate) fn export_adam<'a>(
+    opt: &'a Adam,
+    store: &ParamStore,
+    prefix: &str,
+    out: &mut Vec<(String, Vec<usize>, &'a [f32])>,
+) {
+    for (k, id) in store.ids().enumerate() {
+        let (m, v) = opt.moments(k);
+        out.push((format!("{prefix}.m.{}", store.name(id)), vec![m.len()], m));
+        out.push((format!("{prefix}.v.{}", store.name(id)), vec![v.len()], v));
+    }
+}
+
+/// Restore the moments of `opt` (from `arrays`) and its step counts (from
+/// `meta.json`, read by the caller).
+pub(crate) fn import_adam(
+    opt: &mut Adam,
+    store: &ParamStore,
+    prefix: &str,
+    arrays: &mut Arrays,
+    steps: &[u64],
+    meta: &std::path::Path,
+) -> Result<(), RlError> {
+    if steps.len() != opt.steps().len() {
+        return Err(RlError::ckpt(
+            meta,
+            format!(
+                "`{prefix}` has {} step counts, expected {}",
+                steps.len(),
+                opt.steps().len()
+            ),
+        ));
+    }
+    let mut moments = Vec::with_capacity(steps.len());
+    for (k, id) in store.ids().enumerate() {
+        let n = opt.moments(k).0.len();
+        let m = arrays.take(&format!("{prefix}.m.{}", store.name(id)), &[n])?;
+        let v = arrays.take(&format!("{prefix}.v.{}", store.name(id)), &[n])?;
+        moments.push((m, v));
+    }
+    opt.set_state(moments, steps.to_vec())
+        .map_err(|e| RlError::ckpt(meta, format!("`{prefix}`: {e}")))
+}
 
 /// Whether a checkpoint includes the replay buffer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
@@ -359,7 +404,9 @@ pub(crate) fn load_replay(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::optim::adam_step;
     use crate::Transition;
+    use eatc_tensor::{AdamConfig, SaveLayout};
 
     #[test]
     fn replay_round_trips_and_bad_files_are_named_errors() {
@@ -392,6 +439,38 @@ mod tests {
         std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
         let e = load_replay(&path, cur, &mut back).unwrap_err().to_string();
         assert!(e.contains("replay.safetensors"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn moments_round_trip_through_the_checkpoint_arrays() {
+        let dir = std::env::temp_dir().join(format!("eatc-rl-optim-{}", std::process::id()));
+        create_dir(&dir).unwrap();
+        let mut store = ParamStore::new();
+        let w = store.add("w", 2, 2, SaveLayout::AsIs, &[0.1, -0.2, 0.3, 0.4]);
+        store.add("unused", 1, 1, SaveLayout::Vector, &[1.0]);
+        let mut opt = Adam::new(&store, AdamConfig::with_lr(1e-2));
+        for k in 0..3 {
+            store.zero_grad();
+            store.grad_mut(w).fill(0.5 - k as f32);
+            adam_step(&mut opt, &mut store);
+        }
+        let mut arrays = Vec::new();
+        export_adam(&opt, &store, "opt", &mut arrays);
+        let path = dir.join("optim.safetensors");
+        save_arrays(&path, &arrays).unwrap();
+        let mut back = Adam::new(&store, AdamConfig::with_lr(1e-2));
+        let mut loaded = Arrays::load(&path).unwrap();
+        import_adam(&mut back, &store, "opt", &mut loaded, opt.steps(), &path).unwrap();
+        loaded.finish().unwrap();
+        assert_eq!(back.steps(), &[3, 0]);
+        assert_eq!(back.moments(0), opt.moments(0));
+        // A wrong number of step counts names the optimiser.
+        let mut loaded = Arrays::load(&path).unwrap();
+        let e = import_adam(&mut back, &store, "opt", &mut loaded, &[1], &path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`opt` has 1 step counts"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }
