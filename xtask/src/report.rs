@@ -23,14 +23,14 @@ use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 /// The embedded font for bitmap text (DejaVu Sans Mono, licence beside it).
-const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSansMono.ttf");
+const FONT: &[u8] = include_bytes!("../../crates/eatc/assets/fonts/DejaVuSansMono.ttf");
 
 fn ensure_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // the font is a constant of the binary: failing to parse it is a build defect
         if register_font("sans-serif", FontStyle::Normal, FONT).is_err() {
-            panic!("embedded font assets/fonts/DejaVuSansMono.ttf does not parse");
+            panic!("embedded font crates/eatc/assets/fonts/DejaVuSansMono.ttf does not parse");
         }
     });
 }

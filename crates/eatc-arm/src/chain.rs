@@ -177,7 +177,7 @@ impl Chain {
         Self::parse(text, tip, meshes, None)
     }
 
-    /// The bundled 7-DoF arm (`assets/arm7/arm7.urdf`, Franka Emika Panda
+    /// The bundled 7-DoF arm (`crates/eatc-arm/assets/arm7.urdf`, Franka Emika Panda
     /// kinematics), tip = tool centre point.
     pub fn arm7() -> Chain {
         Self::from_urdf_str(crate::ARM7_URDF, None, MeshPolicy::Error)

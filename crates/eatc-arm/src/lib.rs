@@ -58,5 +58,5 @@ pub use ik::{IkConfig, IkSolution, PositionIk};
 pub use pose::Iso;
 pub use rrt::{rrt_connect, RrtConfig, RrtOutcome};
 
-/// The bundled URDF text of `assets/arm7/arm7.urdf`.
-pub const ARM7_URDF: &str = include_str!("../../../assets/arm7/arm7.urdf");
+/// The bundled URDF text of `crates/eatc-arm/assets/arm7.urdf`.
+pub const ARM7_URDF: &str = include_str!("../assets/arm7.urdf");

@@ -4,7 +4,7 @@ use eatc_arm::cli::{fk_json, ik_json, parse_joints, parse_target};
 use eatc_arm::ArmError;
 
 fn arm7_path() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/arm7/arm7.urdf")
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/arm7.urdf")
 }
 
 #[test]
