@@ -167,15 +167,7 @@ where
     E: Perturbable + Restore,
     A: Agent + Persist,
 {
-    fn config(&self) -> &TrainerConfig {
-        &self.trainer
-    }
-    fn env_steps(&self) -> u64 {
-        self.state.env_steps
-    }
-    fn episodes(&self) -> u64 {
-        self.state.episodes
-    }
+    crate::progress::strategy_progress!();
 
     /// One horizon of a life: start a life (reset into a random training task)
     /// if none is running, then act for up to one horizon with random changes
@@ -289,10 +281,6 @@ where
         // evaluation must not end the life in progress
         self.env.restore_state(&saved);
         report
-    }
-
-    fn take_counters(&mut self) -> Counters {
-        std::mem::take(&mut self.state.counters)
     }
 
     /// `ecological.json` and `agent/`. The simulator state of a life in

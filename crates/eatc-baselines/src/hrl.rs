@@ -1,5 +1,5 @@
 //! Hierarchical RL baseline (paper §5 "a hierarchical RL method (Zhang et al.,
-//! 2021)", SPEC §6): a two-level goal-conditioned hierarchy in the style of
+//! 2021)", docs/DESIGN.md §6): a two-level goal-conditioned hierarchy in the style of
 //! HIRO (Nachum 2018) and HRAC (Zhang et al. 2020).
 //!
 //! A high-level policy π_h(g | s, target) acts in the environment's goal space
@@ -404,17 +404,7 @@ where
     H: Agent + Persist,
     A: Agent + Persist,
 {
-    fn config(&self) -> &TrainerConfig {
-        &self.trainer
-    }
-
-    fn env_steps(&self) -> u64 {
-        self.state.env_steps
-    }
-
-    fn episodes(&self) -> u64 {
-        self.state.episodes
-    }
+    crate::progress::strategy_progress!();
 
     /// A training task sampled uniformly, then `trainer.episodes_per_task`
     /// episodes on it, each followed by the updates of both levels.
@@ -482,10 +472,6 @@ where
             }
             .with_progress_of(&*env))
         })
-    }
-
-    fn take_counters(&mut self) -> Counters {
-        std::mem::take(&mut self.state.counters)
     }
 
     /// `hrl.json` (the hierarchy's state), `agent/` (the low level, named like

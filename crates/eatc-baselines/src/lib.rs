@@ -22,7 +22,7 @@
 //! assert!(report.heldout_env.tasks > 0 && report.heldout_env.success_rate <= 1.0);
 //! ```
 //!
-//! The methods EAT-C is compared against (paper §5, App. A.4–A.5, SPEC §6),
+//! The methods EAT-C is compared against (paper §5, App. A.4–A.5, docs/DESIGN.md §6),
 //! each behind the same traits as EAT-C so that `eatc train --method <name>`
 //! trains, evaluates, logs and checkpoints them with the same code:
 //!
@@ -44,4 +44,5 @@ pub mod ecological;
 pub mod gmm;
 pub mod hrl;
 pub mod poet;
+mod progress;
 pub mod vds;

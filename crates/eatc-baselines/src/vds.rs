@@ -202,10 +202,20 @@ pub struct Vds {
     infer: InferBuffers,
 }
 
-fn persist_err(path: &Path, e: impl std::fmt::Display) -> PersistError {
+fn persist_err(path: &Path, message: String) -> PersistError {
     PersistError::Format {
         path: path.display().to_string(),
-        message: e.to_string(),
+        message,
+    }
+}
+
+/// A tensor file of the ensemble that did not save or load; the tensor
+/// error stays the source.
+fn tensor_err(path: &Path, e: eatc_tensor::TensorError) -> PersistError {
+    PersistError::Decode {
+        path: path.display().to_string(),
+        context: "the ensemble's tensors".into(),
+        source: Box::new(e),
     }
 }
 
@@ -518,11 +528,11 @@ impl<E: GoalEnv> Teacher<E> for Vds {
         eatc_core::trainer::save_json(dir, "vds.json", &saved)?;
         for (i, m) in self.members.iter().enumerate() {
             let p = dir.join(format!("q{i}.safetensors"));
-            m.store.save(&p).map_err(|e| persist_err(&p, e))?;
+            m.store.save(&p).map_err(|e| tensor_err(&p, e))?;
             let p = dir.join(format!("q{i}_target.safetensors"));
-            m.target.save(&p).map_err(|e| persist_err(&p, e))?;
+            m.target.save(&p).map_err(|e| tensor_err(&p, e))?;
             let p = dir.join(format!("q{i}_adam.safetensors"));
-            m.adam.save_state(&p).map_err(|e| persist_err(&p, e))?;
+            m.adam.save_state(&p).map_err(|e| tensor_err(&p, e))?;
         }
         Ok(())
     }
@@ -563,11 +573,11 @@ impl<E: GoalEnv> Teacher<E> for Vds {
         let mut members = self.members.clone();
         for (i, m) in members.iter_mut().enumerate() {
             let p = dir.join(format!("q{i}.safetensors"));
-            m.store.load(&p).map_err(|e| persist_err(&p, e))?;
+            m.store.load(&p).map_err(|e| tensor_err(&p, e))?;
             let p = dir.join(format!("q{i}_target.safetensors"));
-            m.target.load(&p).map_err(|e| persist_err(&p, e))?;
+            m.target.load(&p).map_err(|e| tensor_err(&p, e))?;
             let p = dir.join(format!("q{i}_adam.safetensors"));
-            m.adam.load_state(&p).map_err(|e| persist_err(&p, e))?;
+            m.adam.load_state(&p).map_err(|e| tensor_err(&p, e))?;
         }
         self.members = members;
         self.buffer = saved.buffer;

@@ -643,17 +643,7 @@ where
     E: Perturbable + Restore + EnvParams,
     A: Agent + Persist,
 {
-    fn config(&self) -> &TrainerConfig {
-        &self.trainer
-    }
-
-    fn env_steps(&self) -> u64 {
-        self.state.env_steps
-    }
-
-    fn episodes(&self) -> u64 {
-        self.state.episodes
-    }
+    crate::progress::strategy_progress!();
 
     /// One POET iteration: reproduce (every `n_mutation` iterations), train
     /// every pair for `episodes_per_iteration` episodes, transfer (every
@@ -716,10 +706,6 @@ where
             env.reset(task, rng, &mut obs);
             Ok(flat_episode(env, agent, rng, false, &mut |_| {}))
         })
-    }
-
-    fn take_counters(&mut self) -> Counters {
-        std::mem::take(&mut self.state.counters)
     }
 
     /// `poet.json` (θs, scores, archive, RNG, counters) and each agent in

@@ -1,0 +1,25 @@
+//! The part of [`eatc_core::trainer::Strategy`] that every baseline of this
+//! crate implements alike.
+
+/// Expands, inside an `impl Strategy for …` block, to `config`, `env_steps`,
+/// `episodes` and `take_counters` for a strategy that keeps its settings in
+/// `self.trainer` (a [`eatc_core::trainer::TrainerConfig`]) and its progress
+/// in `self.state.env_steps`, `self.state.episodes` and `self.state.counters`
+/// (a [`eatc_core::trainer::Counters`], handed out and reset).
+macro_rules! strategy_progress {
+    () => {
+        fn config(&self) -> &eatc_core::trainer::TrainerConfig {
+            &self.trainer
+        }
+        fn env_steps(&self) -> u64 {
+            self.state.env_steps
+        }
+        fn episodes(&self) -> u64 {
+            self.state.episodes
+        }
+        fn take_counters(&mut self) -> eatc_core::trainer::Counters {
+            std::mem::take(&mut self.state.counters)
+        }
+    };
+}
+pub(crate) use strategy_progress;
