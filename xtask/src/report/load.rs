@@ -1,0 +1,243 @@
+//! Reading a sweep folder: the spec (`sweep.toml`, or discovered from the
+//! `<method>/<benchmark>/seed-<n>` folders) and each run's metrics,
+//! summary and budget.
+
+use super::stats::interp;
+use crate::spec::{Source, Sweep};
+use anyhow::{bail, Result};
+use serde_json::{Map, Value};
+use std::fs;
+use std::path::{Path, PathBuf};
+
+/// One run's data.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    /// Method.
+    pub method: String,
+    /// Benchmark.
+    pub benchmark: String,
+    /// Seed.
+    pub seed: u64,
+    /// The metrics.jsonl rows, in file order.
+    pub metrics: Vec<Map<String, Value>>,
+    /// summary.json, when the run finished.
+    pub summary: Option<Value>,
+    /// `trainer.total_env_steps` of its config.toml, when readable.
+    pub budget: Option<f64>,
+}
+
+/// A metric value of a row: the flat key (`charts/success_heldout_env`) or,
+/// failing that, the key split on `/` as a nested path.
+pub(super) fn row_get(row: &Map<String, Value>, key: &str) -> Option<f64> {
+    if let Some(v) = row.get(key) {
+        return v.as_f64();
+    }
+    let mut parts = key.split('/');
+    let mut cur = row.get(parts.next()?)?;
+    for p in parts {
+        cur = cur.get(p)?;
+    }
+    cur.as_f64()
+}
+
+/// A dotted path into a JSON value.
+pub(super) fn path_get(v: &Value, path: &str) -> Option<f64> {
+    let mut cur = v;
+    for p in path.split('.') {
+        cur = cur.get(p)?;
+    }
+    cur.as_f64()
+}
+
+impl RunData {
+    /// Load a run folder (metrics.jsonl required, summary.json optional).
+    pub fn load(dir: &Path, method: &str, benchmark: &str, seed: u64) -> Result<RunData> {
+        let mpath = dir.join("metrics.jsonl");
+        let text =
+            fs::read_to_string(&mpath).with_context(|| format!("reading {}", mpath.display()))?;
+        let mut metrics = Vec::new();
+        for (i, line) in text.lines().enumerate() {
+            if line.trim().is_empty() {
+                continue;
+            }
+            let v: Value = serde_json::from_str(line)
+                .with_context(|| format!("{} line {}: not JSON", mpath.display(), i + 1))?;
+            match v {
+                Value::Object(m) => metrics.push(m),
+                _ => bail!("{} line {}: not a JSON object", mpath.display(), i + 1),
+            }
+        }
+        let spath = dir.join("summary.json");
+        let summary = match fs::read_to_string(&spath) {
+            Ok(t) => Some(
+                serde_json::from_str(&t)
+                    .with_context(|| format!("{}: not JSON", spath.display()))?,
+            ),
+            Err(_) => None,
+        };
+        let budget = fs::read_to_string(dir.join("config.toml"))
+            .ok()
+            .and_then(|t| toml::from_str::<toml::Table>(&t).ok())
+            .and_then(|t| {
+                let n = t.get("trainer")?.get("total_env_steps")?;
+                n.as_integer().map(|x| x as f64).or_else(|| n.as_float())
+            });
+        Ok(RunData {
+            method: method.into(),
+            benchmark: benchmark.into(),
+            seed,
+            metrics,
+            summary,
+            budget,
+        })
+    }
+
+    /// (env_steps, value) of every row that has `key`.
+    pub fn series(&self, key: &str) -> Vec<(f64, f64)> {
+        self.metrics
+            .iter()
+            .filter_map(|r| Some((row_get(r, "env_steps")?, row_get(r, key)?)))
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .collect()
+    }
+
+    /// The env steps the run reached (summary, else the last row).
+    pub fn final_steps(&self) -> Option<f64> {
+        self.summary
+            .as_ref()
+            .and_then(|s| path_get(s, "env_steps"))
+            .or_else(|| {
+                self.metrics
+                    .iter()
+                    .rev()
+                    .find_map(|r| row_get(r, "env_steps"))
+            })
+    }
+
+    /// The final value of a source: a summary path, or the metric's last value.
+    pub fn final_value(&self, src: &Source) -> Option<f64> {
+        match src {
+            Source::Summary(p) => self.summary.as_ref().and_then(|s| path_get(s, p)),
+            Source::Metric(k) => self.series(k).last().map(|p| p.1),
+        }
+    }
+
+    /// The metric at `step`: linearly interpolated between the evaluation
+    /// points around it; past the last evaluation, that evaluation's value if
+    /// it is within 5% of `step` (runs end a little short or long of a
+    /// budget); otherwise None.
+    pub fn value_at(&self, key: &str, step: f64) -> Option<f64> {
+        let s = self.series(key);
+        let last = *s.last()?;
+        if step > last.0 {
+            return (last.0 >= 0.95 * step).then_some(last.1);
+        }
+        interp(&s, step)
+    }
+}
+
+/// The loaded sweep: its spec and its runs.
+pub struct SweepData {
+    /// The spec (from `sweep.toml`, or discovered from the folders).
+    pub sweep: Sweep,
+    /// The runs used.
+    pub runs: Vec<RunData>,
+    /// Runs of the spec missing or unfinished (labels).
+    pub missing: Vec<String>,
+}
+
+pub(super) fn discover_spec(dir: &Path) -> Result<Sweep> {
+    let mut methods = Vec::new();
+    let mut benches = Vec::new();
+    let mut seeds = Vec::new();
+    for m in sorted_dirs(dir)? {
+        let mname = file_name(&m);
+        if ["logs", "report", "slurm"].contains(&mname.as_str()) {
+            continue;
+        }
+        for b in sorted_dirs(&m)? {
+            for s in sorted_dirs(&b)? {
+                if let Some(n) = file_name(&s)
+                    .strip_prefix("seed-")
+                    .and_then(|n| n.parse::<u64>().ok())
+                {
+                    if !methods.contains(&mname) {
+                        methods.push(mname.clone());
+                    }
+                    if !benches.contains(&file_name(&b)) {
+                        benches.push(file_name(&b));
+                    }
+                    if !seeds.contains(&n) {
+                        seeds.push(n);
+                    }
+                }
+            }
+        }
+    }
+    if methods.is_empty() {
+        bail!(
+            "{}: no sweep.toml and no run folders <method>/<benchmark>/seed-<s>/",
+            dir.display()
+        );
+    }
+    seeds.sort_unstable();
+    let q = |v: &[String]| {
+        v.iter()
+            .map(|s| format!("{s:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let text = format!(
+        "description = \"discovered from the run folders (no sweep.toml)\"\npreset = \"small\"\n\
+         methods = [{}]\nbenchmarks = [{}]\nseeds = {:?}\n",
+        q(&methods),
+        q(&benches),
+        seeds
+    );
+    Sweep::parse(&text, &file_name(dir), dir)
+}
+
+pub(super) fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default()
+}
+
+pub(super) fn sorted_dirs(p: &Path) -> Result<Vec<PathBuf>> {
+    let mut v: Vec<PathBuf> = fs::read_dir(p)
+        .with_context(|| format!("reading {}", p.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+/// Load the sweep folder `dir`.
+pub fn load(dir: &Path, include_unfinished: bool) -> Result<SweepData> {
+    let spec_path = dir.join("sweep.toml");
+    let sweep = if spec_path.is_file() {
+        let text = fs::read_to_string(&spec_path)?;
+        Sweep::parse(&text, &file_name(dir), dir)
+            .with_context(|| format!("invalid {}", spec_path.display()))?
+    } else {
+        discover_spec(dir)?
+    };
+    let mut runs = Vec::new();
+    let mut missing = Vec::new();
+    for r in sweep.runs() {
+        let rd = r.dir(dir);
+        let finished = rd.join("summary.json").is_file();
+        if (finished || include_unfinished) && rd.join("metrics.jsonl").is_file() {
+            runs.push(RunData::load(&rd, &r.method, &r.benchmark, r.seed)?);
+        }
+        if !finished {
+            missing.push(r.label());
+        }
+    }
+    Ok(SweepData {
+        sweep,
+        runs,
+        missing,
+    })
+}
