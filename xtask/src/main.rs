@@ -3,7 +3,7 @@
 //! Benchmarks live next to the code they measure, as examples named
 //! `bench_<name>` in the crate that owns the code; `cargo xtask bench <name>`
 //! builds them in release mode and forwards the remaining arguments. Each
-//! prints its figure as one JSON line, last (SPEC §8); `cargo xtask bench all`
+//! prints its figure as one JSON line, last (docs/DESIGN.md §8); `cargo xtask bench all`
 //! runs them all into `target/bench/summary.json`.
 //!
 //! Experiments: `cargo xtask sweep experiments/F.toml` runs a sweep of
@@ -74,7 +74,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Run what CI runs, cheapest first: fmt, clippy, docs, tests.
+    /// Run what CI runs, cheapest first: fmt, clippy, each library crate
+    /// without default features, docs, tests.
     Ci,
     /// Run a benchmark (`cargo xtask bench --list` lists them); extra
     /// arguments go to the benchmark, e.g. `cargo xtask bench mlp-step --variant grid`.
@@ -254,6 +255,20 @@ fn cmd_sweep(
     Ok(())
 }
 
+/// The workspace's library crates (each is checked alone with
+/// `--no-default-features` by `cargo xtask ci`, as `.ci/run` does).
+const LIBRARY_CRATES: [&str; 9] = [
+    "eatc-core",
+    "eatc-tensor",
+    "eatc-rl",
+    "eatc-planner",
+    "eatc-envgen",
+    "eatc-baselines",
+    "eatc-gridworld",
+    "eatc-pusher",
+    "eatc-arm",
+];
+
 fn cargo() -> Command {
     Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
 }
@@ -285,6 +300,12 @@ fn main() -> Result<()> {
                 "warnings",
             ]);
             run(clippy)?;
+            // every library crate builds alone without its default features
+            for krate in LIBRARY_CRATES {
+                let mut check = cargo();
+                check.args(["check", "-p", krate, "--no-default-features"]);
+                run(check)?;
+            }
             let mut doc = cargo();
             doc.args(["doc", "--workspace", "--no-deps"])
                 .env("RUSTDOCFLAGS", "-D warnings");

@@ -1,6 +1,6 @@
 //! # eatc-arm
 //!
-//! A URDF-loaded 7-DoF arm reaching among cube obstacles (SPEC §4.3, paper
+//! A URDF-loaded 7-DoF arm reaching among cube obstacles (docs/DESIGN.md §4.3, paper
 //! App. A.3): a serial-chain URDF loader on `urdf-rs` ([`Chain`]), forward
 //! kinematics and the geometric Jacobian with glam (allocation-free), collision
 //! checking with parry3d ([`CollisionChecker`]), differential IK as a clarabel
@@ -30,18 +30,30 @@
 //! ```
 //!
 //! Design decisions (control period, ε, suite sizes, Eq. 5 steps, rewards) are
-//! documented in `docs/benchmarks/arm.md` and on [`ArmConfig`].
+//! documented in `docs/benchmarks/arm.md` and on `ArmConfig`.
+//!
+//! ## Features
+//! - `ik` (default): differential IK as a clarabel QP, position IK, and the
+//!   environment built on them ([`ArmEnv`], its config, rendering, [`cli`]).
+//!   Without it the crate is the URDF loader, kinematics, collision checking
+//!   and RRT-Connect, and does not build clarabel.
 
 mod chain;
+#[cfg(feature = "ik")]
 pub mod cli;
 mod collision;
+#[cfg(feature = "ik")]
 mod config;
+#[cfg(feature = "ik")]
 mod diffik;
+#[cfg(feature = "ik")]
 mod env;
 mod error;
+#[cfg(feature = "ik")]
 mod ik;
 mod kinematics;
 mod pose;
+#[cfg(feature = "ik")]
 mod render;
 mod rrt;
 
@@ -50,10 +62,14 @@ pub use chain::{
     DEFAULT_VELOCITY_LIMIT,
 };
 pub use collision::{CollisionChecker, CollisionPair, CollisionReport, Obstacle};
+#[cfg(feature = "ik")]
 pub use config::{ActionMode, ArmConfig, Bounds3, ObstacleRanges};
+#[cfg(feature = "ik")]
 pub use diffik::{DiffIk, DiffIkConfig, QpInfo};
+#[cfg(feature = "ik")]
 pub use env::{ArmCounters, ArmEnv, ArmState, ArmStepInfo, PARAMS_PER_OBSTACLE};
 pub use error::ArmError;
+#[cfg(feature = "ik")]
 pub use ik::{IkConfig, IkSolution, PositionIk};
 pub use pose::Iso;
 pub use rrt::{rrt_connect, RrtConfig, RrtOutcome};

@@ -90,6 +90,7 @@
 mod backward;
 mod error;
 mod graph;
+#[cfg(feature = "safetensors")]
 mod io;
 mod kernels;
 mod nn;

@@ -268,146 +268,152 @@ fn adam_kernel(
 }
 
 // ------------------------------------------------------------------------
-// Optimiser state persistence (exact checkpoint resume).
+// Optimiser state persistence (exact checkpoint resume), with the
+// `safetensors` feature.
 
-/// One moment buffer prepared for safetensors.
-struct MomentBlob {
-    shape: [usize; 1],
-    bytes: Vec<u8>,
-}
+#[cfg(feature = "safetensors")]
+mod state_io {
+    use super::Adam;
 
-impl safetensors::tensor::View for &MomentBlob {
-    fn dtype(&self) -> safetensors::tensor::Dtype {
-        safetensors::tensor::Dtype::F32
+    /// One moment buffer prepared for safetensors.
+    struct MomentBlob {
+        shape: [usize; 1],
+        bytes: Vec<u8>,
     }
-    fn shape(&self) -> &[usize] {
-        &self.shape
-    }
-    fn data(&self) -> std::borrow::Cow<'_, [u8]> {
-        std::borrow::Cow::Borrowed(&self.bytes)
-    }
-    fn data_len(&self) -> usize {
-        self.bytes.len()
-    }
-}
 
-impl Adam {
-    /// Serialise the optimiser state (first and second moments as tensors
-    /// `m.<i>` / `v.<i>`, per-parameter step counts in the header metadata)
-    /// to safetensors bytes.
-    pub fn state_to_bytes(&self) -> Result<Vec<u8>, crate::TensorError> {
-        let mut blobs = Vec::with_capacity(2 * self.m.len());
-        for (i, (m, v)) in self.m.iter().zip(&self.v).enumerate() {
-            for (tag, buf) in [("m", m), ("v", v)] {
-                let bytes: Vec<u8> = buf.iter().flat_map(|x| x.to_le_bytes()).collect();
-                blobs.push((
-                    format!("{tag}.{i}"),
-                    MomentBlob {
-                        shape: [buf.len()],
-                        bytes,
-                    },
-                ));
-            }
+    impl safetensors::tensor::View for &MomentBlob {
+        fn dtype(&self) -> safetensors::tensor::Dtype {
+            safetensors::tensor::Dtype::F32
         }
-        let steps: Vec<String> = self.steps.iter().map(|s| s.to_string()).collect();
-        let meta = std::collections::HashMap::from([("steps".to_string(), steps.join(","))]);
-        safetensors::serialize(blobs.iter().map(|(n, b)| (n.as_str(), b)), Some(meta)).map_err(
-            |e| crate::TensorError::Format {
-                file: "<memory>".into(),
-                message: e.to_string(),
-            },
-        )
+        fn shape(&self) -> &[usize] {
+            &self.shape
+        }
+        fn data(&self) -> std::borrow::Cow<'_, [u8]> {
+            std::borrow::Cow::Borrowed(&self.bytes)
+        }
+        fn data_len(&self) -> usize {
+            self.bytes.len()
+        }
     }
 
-    /// Restore a state written by [`Adam::state_to_bytes`]; `file` names the
-    /// source in errors. The state must match this optimiser's parameters;
-    /// on error nothing is changed.
-    pub fn load_state_bytes(&mut self, bytes: &[u8], file: &str) -> Result<(), crate::TensorError> {
-        use safetensors::tensor::SafeTensors;
-        let fmt = |message: String| crate::TensorError::Format {
-            file: file.to_string(),
-            message,
-        };
-        let (_, meta) = SafeTensors::read_metadata(bytes).map_err(|e| fmt(e.to_string()))?;
-        let st = SafeTensors::deserialize(bytes).map_err(|e| fmt(e.to_string()))?;
-        let steps_text = meta
-            .metadata()
-            .as_ref()
-            .and_then(|m| m.get("steps").cloned())
-            .ok_or_else(|| fmt("missing `steps` metadata".into()))?;
-        let steps: Vec<u64> = if steps_text.is_empty() {
-            Vec::new()
-        } else {
-            steps_text
-                .split(',')
-                .map(|s| s.parse::<u64>())
-                .collect::<Result<_, _>>()
-                .map_err(|e| fmt(format!("bad `steps`: {e}")))?
-        };
-        if steps.len() != self.steps.len() {
-            return Err(fmt(format!(
-                "state for {} parameters, optimiser has {}",
-                steps.len(),
-                self.steps.len()
-            )));
-        }
-        let mut m = self.m.clone();
-        let mut v = self.v.clone();
-        for i in 0..self.m.len() {
-            for (tag, dst) in [("m", &mut m[i]), ("v", &mut v[i])] {
-                let name = format!("{tag}.{i}");
-                let view = st
-                    .tensor(&name)
-                    .map_err(|_| crate::TensorError::MissingTensor {
-                        file: file.to_string(),
-                        name: name.clone(),
-                    })?;
-                if view.dtype() != safetensors::tensor::Dtype::F32 {
-                    return Err(crate::TensorError::DtypeMismatch {
-                        file: file.to_string(),
-                        name,
-                        found: format!("{:?}", view.dtype()),
-                    });
-                }
-                if view.shape() != [dst.len()] {
-                    return Err(crate::TensorError::ShapeMismatch {
-                        file: file.to_string(),
-                        name,
-                        expected: vec![dst.len()],
-                        found: view.shape().to_vec(),
-                    });
-                }
-                for (d, c) in dst.iter_mut().zip(view.data().chunks_exact(4)) {
-                    *d = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+    impl Adam {
+        /// Serialise the optimiser state (first and second moments as tensors
+        /// `m.<i>` / `v.<i>`, per-parameter step counts in the header metadata)
+        /// to safetensors bytes.
+        pub fn state_to_bytes(&self) -> Result<Vec<u8>, crate::TensorError> {
+            let mut blobs = Vec::with_capacity(2 * self.m.len());
+            for (i, (m, v)) in self.m.iter().zip(&self.v).enumerate() {
+                for (tag, buf) in [("m", m), ("v", v)] {
+                    let bytes: Vec<u8> = buf.iter().flat_map(|x| x.to_le_bytes()).collect();
+                    blobs.push((
+                        format!("{tag}.{i}"),
+                        MomentBlob {
+                            shape: [buf.len()],
+                            bytes,
+                        },
+                    ));
                 }
             }
+            let steps: Vec<String> = self.steps.iter().map(|s| s.to_string()).collect();
+            let meta = std::collections::HashMap::from([("steps".to_string(), steps.join(","))]);
+            safetensors::serialize(blobs.iter().map(|(n, b)| (n.as_str(), b)), Some(meta)).map_err(
+                |e| crate::TensorError::Format {
+                    file: "<memory>".into(),
+                    message: e.to_string(),
+                },
+            )
         }
-        self.m = m;
-        self.v = v;
-        self.steps = steps;
-        Ok(())
-    }
 
-    /// Save the optimiser state to a safetensors file.
-    pub fn save_state(&self, path: impl AsRef<std::path::Path>) -> Result<(), crate::TensorError> {
-        let path = path.as_ref();
-        let bytes = self.state_to_bytes()?;
-        std::fs::write(path, bytes).map_err(|source| crate::TensorError::Io {
-            path: path.to_path_buf(),
-            source,
-        })
-    }
+        /// Restore a state written by [`Adam::state_to_bytes`]; `file` names the
+        /// source in errors. The state must match this optimiser's parameters;
+        /// on error nothing is changed.
+        pub fn load_state_bytes(&mut self, bytes: &[u8], file: &str) -> Result<(), crate::TensorError> {
+            use safetensors::tensor::SafeTensors;
+            let fmt = |message: String| crate::TensorError::Format {
+                file: file.to_string(),
+                message,
+            };
+            let (_, meta) = SafeTensors::read_metadata(bytes).map_err(|e| fmt(e.to_string()))?;
+            let st = SafeTensors::deserialize(bytes).map_err(|e| fmt(e.to_string()))?;
+            let steps_text = meta
+                .metadata()
+                .as_ref()
+                .and_then(|m| m.get("steps").cloned())
+                .ok_or_else(|| fmt("missing `steps` metadata".into()))?;
+            let steps: Vec<u64> = if steps_text.is_empty() {
+                Vec::new()
+            } else {
+                steps_text
+                    .split(',')
+                    .map(|s| s.parse::<u64>())
+                    .collect::<Result<_, _>>()
+                    .map_err(|e| fmt(format!("bad `steps`: {e}")))?
+            };
+            if steps.len() != self.steps.len() {
+                return Err(fmt(format!(
+                    "state for {} parameters, optimiser has {}",
+                    steps.len(),
+                    self.steps.len()
+                )));
+            }
+            let mut m = self.m.clone();
+            let mut v = self.v.clone();
+            for i in 0..self.m.len() {
+                for (tag, dst) in [("m", &mut m[i]), ("v", &mut v[i])] {
+                    let name = format!("{tag}.{i}");
+                    let view = st
+                        .tensor(&name)
+                        .map_err(|_| crate::TensorError::MissingTensor {
+                            file: file.to_string(),
+                            name: name.clone(),
+                        })?;
+                    if view.dtype() != safetensors::tensor::Dtype::F32 {
+                        return Err(crate::TensorError::DtypeMismatch {
+                            file: file.to_string(),
+                            name,
+                            found: format!("{:?}", view.dtype()),
+                        });
+                    }
+                    if view.shape() != [dst.len()] {
+                        return Err(crate::TensorError::ShapeMismatch {
+                            file: file.to_string(),
+                            name,
+                            expected: vec![dst.len()],
+                            found: view.shape().to_vec(),
+                        });
+                    }
+                    for (d, c) in dst.iter_mut().zip(view.data().chunks_exact(4)) {
+                        *d = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+                    }
+                }
+            }
+            self.m = m;
+            self.v = v;
+            self.steps = steps;
+            Ok(())
+        }
 
-    /// Load the optimiser state from a safetensors file.
-    pub fn load_state(
-        &mut self,
-        path: impl AsRef<std::path::Path>,
-    ) -> Result<(), crate::TensorError> {
-        let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| crate::TensorError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        self.load_state_bytes(&bytes, &path.display().to_string())
+        /// Save the optimiser state to a safetensors file.
+        pub fn save_state(&self, path: impl AsRef<std::path::Path>) -> Result<(), crate::TensorError> {
+            let path = path.as_ref();
+            let bytes = self.state_to_bytes()?;
+            std::fs::write(path, bytes).map_err(|source| crate::TensorError::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+        }
+
+        /// Load the optimiser state from a safetensors file.
+        pub fn load_state(
+            &mut self,
+            path: impl AsRef<std::path::Path>,
+        ) -> Result<(), crate::TensorError> {
+            let path = path.as_ref();
+            let bytes = std::fs::read(path).map_err(|source| crate::TensorError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+            self.load_state_bytes(&bytes, &path.display().to_string())
+        }
     }
 }

@@ -146,6 +146,7 @@ fn polyak_rejects_mismatched_stores() {
 }
 
 #[test]
+#[cfg(feature = "safetensors")]
 fn adam_state_roundtrip_resumes_identically() {
     let run = |resume_at: Option<usize>| -> Vec<u32> {
         let mut store = ParamStore::new();
