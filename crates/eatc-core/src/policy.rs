@@ -34,8 +34,10 @@ pub struct Transition<'a> {
     pub truncated: bool,
 }
 
-/// Scalar training statistics of one learner update (namespaced names such as
-/// `losses/critic`, CleanRL style).
+/// Scalar training statistics of one learner update, by name: plain names
+/// such as `critic_loss`, `alpha` or `policy_loss` (a learner may group its
+/// own with a `/`, e.g. `poet/iteration`). The caller files them under the
+/// component, e.g. the `eatc` binary's metrics column `agent/critic_loss`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stats(pub Vec<(String, f64)>);
 
@@ -83,6 +85,20 @@ pub enum PersistError {
         /// What is wrong.
         message: String,
     },
+    /// Encoding or decoding `path` failed in another layer (JSON, safetensors,
+    /// a learner's own checkpoint code); that error is kept as the
+    /// [`source`](std::error::Error::source), so a caller printing the chain
+    /// (`anyhow`'s `{:#}`) shows the cause.
+    #[error("{path}: {context}")]
+    Decode {
+        /// The file or folder.
+        path: String,
+        /// What was being done, e.g. `corrupt checkpoint file`.
+        context: String,
+        /// The cause.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
 }
 
 /// A component whose whole training state can be written to and read from a
@@ -105,7 +121,7 @@ pub trait Agent {
 }
 
 /// A midpoint the planner sampled during top-down construction, with the cost
-/// it is charged (SPEC §2 credit assignment: its two child segments).
+/// it is charged (docs/DESIGN.md §2 credit assignment: its two child segments).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MidpointSample {
     /// Left parent sub-goal.

@@ -14,9 +14,10 @@ fn train_err(e: crate::RlError) -> TrainError {
 }
 
 fn persist_err(dir: &Path, e: crate::RlError) -> PersistError {
-    PersistError::Format {
+    PersistError::Decode {
         path: dir.display().to_string(),
-        message: e.to_string(),
+        context: "the learner's checkpoint".into(),
+        source: Box::new(e),
     }
 }
 

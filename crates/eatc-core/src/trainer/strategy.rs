@@ -41,9 +41,10 @@ pub fn save_json<T: Serialize + ?Sized>(
     value: &T,
 ) -> Result<(), PersistError> {
     let path = dir.join(name);
-    let text = serde_json::to_string(value).map_err(|e| PersistError::Format {
+    let text = serde_json::to_string(value).map_err(|e| PersistError::Decode {
         path: path.display().to_string(),
-        message: format!("serialising: {e}"),
+        context: "serialising".into(),
+        source: Box::new(e),
     })?;
     std::fs::write(&path, text).map_err(|source| PersistError::Io {
         path: path.display().to_string(),
@@ -58,9 +59,10 @@ pub fn load_json<T: DeserializeOwned>(dir: &Path, name: &str) -> Result<T, Persi
         path: path.display().to_string(),
         source,
     })?;
-    serde_json::from_str(&text).map_err(|e| PersistError::Format {
+    serde_json::from_str(&text).map_err(|e| PersistError::Decode {
         path: path.display().to_string(),
-        message: format!("corrupt checkpoint file: {e}"),
+        context: "corrupt checkpoint file".into(),
+        source: Box::new(e),
     })
 }
 
