@@ -2,7 +2,7 @@
 //! table.
 //!
 //! Each benchmark example prints its figure as its last stdout line, one JSON
-//! object `{"bench": …, "value": …, "unit": …, …}` (SPEC §8). This collects
+//! object `{"bench": …, "value": …, "unit": …, …}` (docs/DESIGN.md §8). This collects
 //! those lines into `target/bench/summary.json` and renders
 //! `target/bench/summary.md` (the table for `docs/PERFORMANCE.md`). A failing
 //! benchmark is recorded and does not stop the others.

@@ -14,7 +14,7 @@
 //!
 //! Prints the median updates/s over several repetitions, the achieved
 //! GFLOP/s (2 × the multiply-accumulates of the matrix products this
-//! implementation performs), and as its last line the SPEC §8 JSON.
+//! implementation performs), and as its last line the docs/DESIGN.md §8 JSON.
 #![allow(clippy::print_stdout, reason = "a benchmark reports on stdout")]
 
 use eatc_core::Space;
@@ -195,7 +195,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let per_cpu_s = (args.reps * args.updates) as f64 / cpu;
     let gflop = 2.0 * macs / 1e9;
     let gflops = ups * gflop;
-    // faer's single-thread GEMM at 256×400·400×400 (../shared/ANCHORS.md),
+    // faer's single-thread GEMM at 256×400·400×400 (reference figures: docs/PERFORMANCE.md),
     // times the threads used.
     let ceiling = 153.0 * args.threads.clamp(1, 2) as f64;
     println!(

@@ -1,12 +1,12 @@
 //! Continuous SAC on Pendulum-v1 with Stable-Baselines3's SAC defaults, for a
-//! like-for-like comparison with SB3 (`../shared/ANCHORS.md`).
+//! like-for-like comparison with SB3 (reference figures: `docs/PERFORMANCE.md`).
 //!
 //! ```text
 //! cargo run --release -p eatc-rl --example pendulum -- --steps 20000 --seed 0 --threads 2
 //! ```
 //!
 //! Prints progress, the wall time and env-steps/s, and as its last line the
-//! SPEC §8 JSON with the mean return of 10 deterministic evaluation episodes.
+//! docs/DESIGN.md §8 JSON with the mean return of 10 deterministic evaluation episodes.
 #![allow(clippy::print_stdout, reason = "an example reports on stdout")]
 
 use eatc_core::{Env, Split, TaskRef};

@@ -331,7 +331,7 @@ impl DiscreteSacConfig {
     }
 }
 
-/// The grid network of SPEC §3 / paper App. B: the flat input is split into
+/// The grid network of docs/DESIGN.md §3 / paper App. B: the flat input is split into
 /// a *view* part (first `view_dim` features, e.g. the 5·5·C one-hot view)
 /// and an *inventory* part (the remaining features: inventory one-hot plus
 /// any appended goal features); each goes through its own ReLU MLP, the two
@@ -393,7 +393,7 @@ pub struct A2cConfig {
     pub grid_net: Option<GridNetConfig>,
     /// Adam learning rate. Default `7e-4` (SB3's A2C rate; SB3 uses RMSprop).
     pub lr: f32,
-    /// Discount γ_e. Default `0.9` (SPEC §3).
+    /// Discount γ_e. Default `0.9` (docs/DESIGN.md §3).
     pub gamma: f32,
     /// n of the n-step returns. Default `5` (SB3's `n_steps`).
     pub n_steps: usize,

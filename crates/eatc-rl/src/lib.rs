@@ -1,6 +1,6 @@
 //! # eatc-rl
 //!
-//! The learners of EAT-C (SPEC §3, paper App. B), on `eatc-tensor`:
+//! The learners of EAT-C (docs/DESIGN.md §3, paper App. B), on `eatc-tensor`:
 //! continuous [`Sac`] (twin Q, tanh-squashed Gaussian actor, automatic
 //! entropy), [`DiscreteSac`] (Christodoulou 2019, by default without the
 //! entropy term in the critic target and with a Huber critic loss, which

@@ -1,5 +1,5 @@
 //! Network builders on `eatc-tensor`: plain ReLU MLPs and the grid
-//! architecture of SPEC §3 / paper App. B.
+//! architecture of docs/DESIGN.md §3 / paper App. B.
 //!
 //! A [`Net`] records its forward pass on a [`Graph`] (with gradients into
 //! its [`ParamStore`], or frozen) and also has a tape-free

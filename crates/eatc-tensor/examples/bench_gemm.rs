@@ -3,7 +3,7 @@
 //! 1024³.
 //!
 //! `cargo xtask bench gemm [--threads N] [--reps R]`; the last stdout line is
-//! the SPEC §8 JSON record (value: GFLOP/s at 256×400·400×400).
+//! the docs/DESIGN.md §8 JSON record (value: GFLOP/s at 256×400·400×400).
 #![allow(clippy::print_stdout, reason = "a benchmark reports on stdout")]
 
 use std::time::Instant;

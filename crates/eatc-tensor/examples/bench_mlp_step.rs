@@ -11,7 +11,7 @@
 //!
 //! `cargo xtask bench mlp-step --variant sac-critic --threads 1 [--reps R]
 //! [--steps N]`; the last
-//! stdout line is the SPEC §8 JSON record (value: steps/s).
+//! stdout line is the docs/DESIGN.md §8 JSON record (value: steps/s).
 #![allow(clippy::print_stdout, reason = "a benchmark reports on stdout")]
 
 use std::time::Instant;
@@ -68,7 +68,7 @@ fn main() {
         .and_then(|r| r.parse().ok())
         .unwrap_or(7);
     // PyTorch's steps/s for the same step at one thread and MKL's
-    // 256×400·400×400 GFLOP/s on this machine kind (shared/ANCHORS.md).
+    // 256×400·400×400 GFLOP/s on this machine kind (reference figures: docs/PERFORMANCE.md).
     const MKL_CEILING: f64 = 152.0;
     let (sizes, pytorch): (&[usize], f64) = match variant {
         "sac-critic" => (&[38, 400, 400, 1], 300.0),

@@ -95,7 +95,7 @@ pub(crate) fn gemm(
 /// and libm's (`expf`, `log1pf`, `tanhf`) — runs many times slower. Measured:
 /// SAC's tanh-Gaussian head on 256 × 6 values took 1.37 ms after a GEMM
 /// against 0.11 ms without one, and 0.11–0.15 ms with this call
-/// (docs/PERFORMANCE.md, session 5). A no-op without AVX.
+/// (docs/PERFORMANCE.md, "Method notes"). A no-op without AVX.
 #[inline]
 pub(crate) fn clear_upper_simd_state() {
     #[cfg(target_arch = "x86_64")]

@@ -1,6 +1,6 @@
 //! The registered environments: name → constructor.
 //!
-//! To add an environment (e.g. `pusher`, `arm`): add a variant to [`EnvName`]
+//! To add an environment: add a variant to [`EnvName`]
 //! (and to [`EnvName::ALL`], [`EnvName::as_str`], [`EnvName::description`]),
 //! a variant to [`LoadedEnv`], and a match arm in [`EnvName::build`].
 

@@ -1,9 +1,12 @@
-//! The generic EAT-C orchestrator (paper Alg. 3–5, SPEC §2): generic over the
+//! The generic EAT-C orchestrator (paper Alg. 3–5, docs/DESIGN.md §2): generic over the
 //! environment ([`GoalEnv`] + [`Perturbable`] + [`Restore`]), the [`Agent`], the
-//! [`Planner`] and the [`EnvGenerator`]. It does no file I/O: the caller (the
-//! `eatc` binary) drives [`Trainer::train_task`], evaluates, logs and
-//! checkpoints ([`Trainer::state`] is serialisable; the components implement
-//! [`crate::Persist`]).
+//! [`Planner`] and the [`EnvGenerator`]. Training and evaluation do no file
+//! I/O: the caller (the `eatc` binary) drives [`Trainer::train_task`],
+//! evaluates, logs and decides when to checkpoint. Checkpoints are the one
+//! place this module touches files: [`Strategy::save`] / [`Strategy::load`]
+//! write and read the trainer's state (`trainer.json`, with the helpers
+//! [`save_json`], [`save_part`] and their `load_*` twins) and each
+//! component's [`crate::Persist`] files under a folder the caller gives.
 //!
 //! Data flow of one episode on a task (s0, g):
 //! 1. **top-down** (Alg. 4) per phase p: for k = 1..K train π_p on the previous
