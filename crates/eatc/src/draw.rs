@@ -3,7 +3,7 @@
 //! World coordinates (y up) map to pixels with a uniform scale so the scene's
 //! bounds fill `width` pixels; the caption (one line per `\n`) is printed
 //! below the scene. Text in bitmaps uses the DejaVu Sans Mono font embedded
-//! from `crates/eatc/assets/fonts/` (licence next to it), so nothing system-wide is needed.
+//! from `assets/fonts/` (licence next to it), so nothing system-wide is needed.
 
 use anyhow::{anyhow, bail, Context, Result};
 use eatc_core::{Color, Scene, Shape};
@@ -23,7 +23,7 @@ fn ensure_font() {
     ONCE.call_once(|| {
         // the font is a constant of the binary: failing to parse it is a build defect
         if register_font(FONT_NAME, FontStyle::Normal, FONT).is_err() {
-            panic!("embedded font crates/eatc/assets/fonts/DejaVuSansMono.ttf does not parse");
+            panic!("embedded font assets/fonts/DejaVuSansMono.ttf does not parse");
         }
     });
 }
