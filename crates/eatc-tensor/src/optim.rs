@@ -327,7 +327,11 @@ mod state_io {
         /// Restore a state written by [`Adam::state_to_bytes`]; `file` names the
         /// source in errors. The state must match this optimiser's parameters;
         /// on error nothing is changed.
-        pub fn load_state_bytes(&mut self, bytes: &[u8], file: &str) -> Result<(), crate::TensorError> {
+        pub fn load_state_bytes(
+            &mut self,
+            bytes: &[u8],
+            file: &str,
+        ) -> Result<(), crate::TensorError> {
             use safetensors::tensor::SafeTensors;
             let fmt = |message: String| crate::TensorError::Format {
                 file: file.to_string(),
@@ -394,7 +398,10 @@ mod state_io {
         }
 
         /// Save the optimiser state to a safetensors file.
-        pub fn save_state(&self, path: impl AsRef<std::path::Path>) -> Result<(), crate::TensorError> {
+        pub fn save_state(
+            &self,
+            path: impl AsRef<std::path::Path>,
+        ) -> Result<(), crate::TensorError> {
             let path = path.as_ref();
             let bytes = self.state_to_bytes()?;
             std::fs::write(path, bytes).map_err(|source| crate::TensorError::Io {

@@ -4,7 +4,7 @@
 
 use super::stats::interp;
 use crate::spec::{Source, Sweep};
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use serde_json::{Map, Value};
 use std::fs;
 use std::path::{Path, PathBuf};

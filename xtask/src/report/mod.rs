@@ -16,14 +16,14 @@ mod plot;
 mod stats;
 mod table;
 
-pub use load::{load, RunData, SweepData};
+pub use load::{load, RunData};
 pub use plot::{draw_bars, draw_curves};
-pub use stats::{aggregate_curve, mean_std, CurvePoint, Stat};
+pub use stats::{aggregate_curve, CurvePoint, Stat};
 pub use table::{compute_table, fmt_cell, fmt_steps, Table};
 
 use crate::spec::{benchmark_label, method_label, CurveSpec, Source, Sweep, TableKind, TableSpec};
 use anyhow::{Context, Result};
-use serde_json::{Map, Value};
+
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::fs;

@@ -3,7 +3,7 @@
 
 use super::stats::{CurvePoint, Stat};
 use super::table::Table;
-use crate::spec::{method_label, CORE_METHODS, BASELINE_METHODS};
+use crate::spec::{method_label, BASELINE_METHODS, CORE_METHODS};
 use anyhow::{anyhow, Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -163,7 +163,10 @@ pub(super) fn draw_curves_on<DB: DrawingBackend>(
     Ok(())
 }
 
-pub(super) fn draw_bars_on<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, t: &Table) -> Result<()> {
+pub(super) fn draw_bars_on<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    t: &Table,
+) -> Result<()> {
     root.fill(&WHITE).map_err(plot_err)?;
     let n = t.rows.len().max(1);
     let k = t.headers.len().max(1);
@@ -294,4 +297,3 @@ pub fn draw_bars(out: &Path, stem: &str, t: &Table) -> Result<()> {
     draw_bars_on(SVGBackend::new(&svg, (W, H)).into_drawing_area(), t)
         .with_context(|| format!("writing {}", svg.display()))
 }
-

@@ -1,18 +1,12 @@
 use super::plot::fmt_axis_steps;
+use super::stats::mean_std;
 use super::*;
 use crate::testutil::{temp_dir, TempDir};
+use serde_json::Value;
 
 /// Write a run with the given (env_steps, success) points and final
 /// summary values.
-fn write_run(
-    root: &Path,
-    m: &str,
-    b: &str,
-    seed: u64,
-    pts: &[(u64, f64)],
-    env: f64,
-    coll: f64,
-) {
+fn write_run(root: &Path, m: &str, b: &str, seed: u64, pts: &[(u64, f64)], env: f64, coll: f64) {
     let d = root.join(m).join(b).join(format!("seed-{seed}"));
     fs::create_dir_all(&d).unwrap();
     let mut t = String::new();

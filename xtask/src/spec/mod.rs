@@ -13,12 +13,9 @@ mod names;
 mod report_schema;
 mod sweep_file;
 
-pub use names::{
-    benchmark_label, known_method, method_label, BASELINE_METHODS, BENCHMARKS, CORE_METHODS,
-    PRESETS,
-};
-pub use report_schema::{Column, CurveSpec, ReportSpec, Source, StepPoints, TableKind, TableSpec};
-pub use sweep_file::{parse_overrides, Override, RunSpec, SlurmConfig, Sweep};
+pub use names::{benchmark_label, method_label, BASELINE_METHODS, CORE_METHODS};
+pub use report_schema::{Column, CurveSpec, Source, StepPoints, TableKind, TableSpec};
+pub use sweep_file::{RunSpec, Sweep};
 
 #[cfg(test)]
 mod tests;

@@ -71,7 +71,11 @@ pub fn benchmark_label(b: &str) -> String {
 }
 
 pub(super) fn all_methods() -> Vec<&'static str> {
-    CORE_METHODS.iter().chain(BASELINE_METHODS).copied().collect()
+    CORE_METHODS
+        .iter()
+        .chain(BASELINE_METHODS)
+        .copied()
+        .collect()
 }
 
 pub(super) fn check_names(

@@ -194,7 +194,11 @@ pub(super) fn check_scale(field: &str, s: Option<f64>) -> Result<f64> {
     Ok(s)
 }
 
-pub(super) fn parse_report(raw: &RawReport, methods: &[String], benchmarks: &[String]) -> Result<ReportSpec> {
+pub(super) fn parse_report(
+    raw: &RawReport,
+    methods: &[String],
+    benchmarks: &[String],
+) -> Result<ReportSpec> {
     let mut ids = Vec::new();
     let mut curves = Vec::new();
     for (i, c) in raw.curve.iter().enumerate() {

@@ -381,7 +381,12 @@ pub fn parse_overrides(section: &str, t: &toml::Table) -> Result<Vec<Override>> 
     Ok(out)
 }
 
-pub(super) fn flatten(section: &str, prefix: &str, t: &toml::Table, out: &mut Vec<Override>) -> Result<()> {
+pub(super) fn flatten(
+    section: &str,
+    prefix: &str,
+    t: &toml::Table,
+    out: &mut Vec<Override>,
+) -> Result<()> {
     for (k, v) in t {
         let key = if prefix.is_empty() {
             k.clone()

@@ -1,4 +1,5 @@
 use super::sweep_file::literal;
+use super::sweep_file::Override;
 use super::*;
 use anyhow::Result;
 use std::path::Path;
