@@ -57,6 +57,7 @@ pub(crate) struct Param {
 
 impl Param {
     /// The shape in the file's layout.
+    #[cfg(feature = "safetensors")]
     pub fn saved_shape(&self) -> Vec<usize> {
         match self.layout {
             SaveLayout::AsIs => vec![self.rows, self.cols],
