@@ -7,7 +7,7 @@
 //! sample standard deviation over seeds (n − 1; 0 for a single seed).
 
 //!
-//! The code is split by concern: [`load`] reads the run folders,
+//! The code is split by concern: [`load`](mod@load) reads the run folders,
 //! [`stats`] aggregates over seeds, [`table`] computes and formats tables,
 //! [`plot`] draws figures; this module lays them out into the report.
 
