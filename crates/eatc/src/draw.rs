@@ -14,7 +14,7 @@ use std::path::Path;
 use std::sync::Once;
 
 /// The embedded font (DejaVu Sans Mono, Bitstream Vera licence).
-const FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSansMono.ttf");
+const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSansMono.ttf");
 const FONT_NAME: &str = "sans-serif";
 const MARGIN: i32 = 12;
 
