@@ -14,6 +14,7 @@ mod overrides;
 mod play;
 mod registry;
 mod run_dir;
+mod tensorboard;
 mod train;
 mod wiring;
 

@@ -143,6 +143,24 @@ pub fn metrics_row(
     row
 }
 
+/// The numeric values of a metrics row as TensorBoard scalars at its
+/// `env_steps`: keys keep their `section/name` form; the two bare keys go
+/// under `perf/` (`perf/episodes`, `perf/wall_time`).
+pub fn tensorboard_scalars(row: &Map<String, Value>) -> Vec<(&str, f32)> {
+    row.iter()
+        .filter(|(k, _)| k.as_str() != "env_steps")
+        .filter_map(|(k, v)| {
+            let v = v.as_f64()? as f32;
+            let tag = match k.as_str() {
+                "episodes" => "perf/episodes",
+                "wall_time" => "perf/wall_time",
+                k => k,
+            };
+            Some((tag, v))
+        })
+        .collect()
+}
+
 /// Write a checkpoint of everything needed to continue exactly: the loop's
 /// bookkeeping (`loop.json`) and the strategy's whole state.
 pub fn save_checkpoint<S: Strategy + ?Sized>(dir: &RunDir, tr: &S, ls: &LoopState) -> Result<()> {
@@ -192,6 +210,8 @@ pub fn run<S: Strategy + ?Sized>(
     pb.set_position(tr.env_steps());
     let mut last = (tr.env_steps(), 0.0f64);
     let mut eval = EvalReport::default();
+    // every process appends to a fresh TensorBoard event file beside metrics.jsonl
+    let mut events = crate::tensorboard::EventWriter::create(dir.path())?;
     if ls.rows == 0 && tr.env_steps() == 0 {
         // the curve starts at step 0
         ls.next_eval = 0;
@@ -207,6 +227,7 @@ pub fn run<S: Strategy + ?Sized>(
             last = (tr.env_steps(), wall);
             let row = metrics_row(tr.env_steps(), tr.episodes(), wall, sps, &eval, &counters);
             dir.append_metrics(&row)?;
+            events.scalars(tr.env_steps(), &tensorboard_scalars(&row))?;
             ls.rows += 1;
             ls.next_eval = (tr.env_steps() / cfg.eval_every + 1) * cfg.eval_every;
             pb.set_message(format!(
