@@ -1,13 +1,13 @@
 //! The pyo3 classes `eatc._eatc.Env` and the extension module.
 
+use crate::raster;
+use crate::sim::{build, parse_split, split_name, Select, Slot, NAMES};
+use crate::vec_env::PyVecEnv;
 use eatc_core::{Perturbation, Space, Split, TaskRef};
 use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use crate::raster;
-use crate::sim::{build, parse_split, split_name, Select, Slot, NAMES};
-use crate::vec_env::PyVecEnv;
 
 pub(crate) fn value_err(msg: String) -> PyErr {
     PyValueError::new_err(msg)
@@ -75,7 +75,9 @@ fn parse_select(
 
 /// Read a flat f32 vector argument of a known length.
 fn read_vec(name: &str, x: &PyReadonlyArray1<'_, f32>, len: usize) -> PyResult<Vec<f32>> {
-    let v = x.as_slice().map_err(|e| value_err(format!("{name}: {e}")))?;
+    let v = x
+        .as_slice()
+        .map_err(|e| value_err(format!("{name}: {e}")))?;
     if v.len() != len {
         return Err(value_err(format!(
             "{name} has {} values, expected {len}",
@@ -305,11 +307,7 @@ impl PyEnv {
     /// The current task parameters.
     fn task_params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f32>>> {
         self.need_reset()?;
-        let n = self
-            .slot
-            .env
-            .task_param_space()
-            .map_or(0, Space::flat_dim);
+        let n = self.slot.env.task_param_space().map_or(0, Space::flat_dim);
         let mut o = vec![0.0; n];
         self.slot.env.task_params(&mut o);
         Ok(PyArray1::from_slice(py, &o))

@@ -61,7 +61,9 @@ pub fn build_n(name: &str, config_json: &str, n: usize) -> Result<Vec<Box<dyn Si
         let cfg: GridConfig = serde_json::from_str(config_json)
             .map_err(|e| format!("invalid config for `{name}`: {e}"))?;
         let env = GridEnv::new(kind, cfg).map_err(|e| format!("{name}: {e}"))?;
-        return Ok((0..n).map(|_| Box::new(env.clone()) as Box<dyn Sim>).collect());
+        return Ok((0..n)
+            .map(|_| Box::new(env.clone()) as Box<dyn Sim>)
+            .collect());
     }
     (0..n).map(|_| build(name, config_json)).collect()
 }

@@ -11,8 +11,8 @@
 //! stepping it (ignoring its action) and returns the first observation of the
 //! new episode with reward 0 and both flags false.
 
-use crate::sim::{build_n, parse_split, Select, Slot};
 use crate::py::{space_to_py, spec_dict, value_err};
+use crate::sim::{build_n, parse_split, Select, Slot};
 use eatc_core::{StepOutcome, TaskRef};
 use numpy::{
     PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,

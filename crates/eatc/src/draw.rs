@@ -35,6 +35,8 @@ pub enum Format {
     Png,
     /// `.svg`
     Svg,
+    /// `.gif`: an animation, one frame per scene ([`save_gif`])
+    Gif,
 }
 
 impl Format {
@@ -48,8 +50,9 @@ impl Format {
         {
             Some("png") => Ok(Format::Png),
             Some("svg") => Ok(Format::Svg),
+            Some("gif") => Ok(Format::Gif),
             _ => bail!(
-                "cannot tell the image format of `{}`: use a file name ending in .png or .svg",
+                "cannot tell the image format of `{}`: use a file name ending in .png, .svg or .gif",
                 path.display()
             ),
         }
@@ -201,7 +204,39 @@ pub fn save(scene: &Scene, path: &Path, width: u32) -> Result<()> {
                 .map_err(|e| anyhow!("{e:?}"))
                 .with_context(ctx)?;
         }
+        Format::Gif => return save_gif(std::slice::from_ref(scene), path, width, 200),
     }
+    if !path.exists() {
+        bail!("{}: nothing was written", path.display());
+    }
+    Ok(())
+}
+
+/// Write `scenes` to `path` as an animated GIF, one frame per scene shown for
+/// `delay_ms` milliseconds, `width` pixels wide (the height fits the tallest
+/// frame, e.g. the one with the longest caption).
+pub fn save_gif(scenes: &[Scene], path: &Path, width: u32, delay_ms: u32) -> Result<()> {
+    if width < 100 {
+        bail!("image width {width} is too small (minimum 100 pixels)");
+    }
+    if scenes.is_empty() {
+        bail!("{}: no frames to animate", path.display());
+    }
+    ensure_font();
+    let frames: Vec<(Frame, u32, u32)> = scenes.iter().map(|s| Frame::new(s, width)).collect();
+    let h = frames.iter().map(|f| f.2).max().unwrap_or(1);
+    let ctx = || format!("writing {}", path.display());
+    let backend = BitMapBackend::gif(path, (width, h), delay_ms)
+        .map_err(|e| anyhow!("{e:?}"))
+        .with_context(ctx)?;
+    let area = backend.into_drawing_area();
+    for (scene, (f, _, _)) in scenes.iter().zip(frames) {
+        draw_on(&area, scene, f).with_context(ctx)?;
+        area.present()
+            .map_err(|e| anyhow!("{e:?}"))
+            .with_context(ctx)?;
+    }
+    drop(area);
     if !path.exists() {
         bail!("{}: nothing was written", path.display());
     }

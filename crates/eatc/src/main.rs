@@ -40,6 +40,8 @@ enum Command {
     /// Draw one state of an environment to an image file (.png or .svg):
     /// the grid, objects by colour and letter, the agent with its facing
     /// arrow and its 5x5 view, inventory and key-step progress in the caption.
+    /// With `--out FILE.gif`, animate the start state and each of `--steps`
+    /// random-policy steps (one frame per step).
     Render(RenderArgs),
     /// Train EAT-C or an ablation on a registered environment. Writes the
     /// resolved config, metrics (JSON lines and CSV) at every evaluation
@@ -95,7 +97,7 @@ struct RenderArgs {
     layer: Option<usize>,
     #[command(flatten)]
     env: EnvArgs,
-    /// Output file; the extension (.png or .svg) selects the format.
+    /// Output file; the extension (.png, .svg or .gif) selects the format.
     #[arg(long)]
     out: PathBuf,
     /// Image width in pixels.
@@ -345,6 +347,13 @@ fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
 fn render(args: &RenderArgs) -> Result<()> {
     draw::Format::of(&args.out)?;
     if let Some(run) = &args.run {
+        if draw::Format::of(&args.out)? == draw::Format::Gif {
+            bail!(
+                "animating a run folder's episode is not supported yet (it needs the trained agent \
+                 replayed through the trainer); write a .png/.svg of its last episode's tree, or \
+                 animate a fresh environment with `--env NAME --steps N --out FILE.gif`"
+            );
+        }
         return render_run(args, run);
     }
     let mut loaded = required_env(&args.env)?.build(args.env.seed)?;
@@ -355,12 +364,33 @@ fn render(args: &RenderArgs) -> Result<()> {
     let mut obs = vec![0.0; spec.observation.flat_dim()];
     let mut act = vec![0.0; spec.action.flat_dim()];
     env.reset(task, &mut rng, &mut obs);
-    for _ in 0..args.steps {
+    // a .gif animates every step: the start state, then one frame per step
+    let animate = draw::Format::of(&args.out)? == draw::Format::Gif;
+    let mut frames = Vec::new();
+    let frame = |env: &dyn registry::RenderEnv, step: usize, ret: f32| {
+        let mut scene = env.render(&Overlay::default());
+        scene.caption = format!("{}\nstep {step}  return {ret:.2}", scene.caption);
+        scene
+    };
+    if animate {
+        frames.push(frame(env, 0, 0.0));
+    }
+    let mut ret = 0.0;
+    for t in 0..args.steps {
         spec.action.sample(&mut rng, &mut act);
         let out = env.step(&act, &mut rng, &mut obs);
+        ret += out.reward;
+        if animate {
+            frames.push(frame(env, t + 1, ret));
+        }
         if out.terminated || out.truncated {
             break;
         }
+    }
+    if animate {
+        draw::save_gif(&frames, &args.out, args.width, 150)?;
+        println!("wrote {} ({} frames)", args.out.display(), frames.len());
+        return Ok(());
     }
     let scene = env.render(&Overlay::default());
     draw::save(&scene, &args.out, args.width)?;

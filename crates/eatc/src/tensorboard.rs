@@ -78,7 +78,12 @@ fn bytes_field(out: &mut Vec<u8>, field: u32, data: &[u8]) {
 
 /// Encode an `Event` with `wall_time`, `step` and either a file version or
 /// scalar values.
-fn event(wall_time: f64, step: i64, file_version: Option<&str>, scalars: &[(&str, f32)]) -> Vec<u8> {
+fn event(
+    wall_time: f64,
+    step: i64,
+    file_version: Option<&str>,
+    scalars: &[(&str, f32)],
+) -> Vec<u8> {
     let mut e = Vec::new();
     key(&mut e, 1, 1);
     e.extend_from_slice(&wall_time.to_le_bytes());
@@ -132,8 +137,7 @@ impl EventWriter {
             t as u64,
             std::process::id()
         ));
-        let file =
-            File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+        let file = File::create(&path).with_context(|| format!("creating {}", path.display()))?;
         let mut w = EventWriter {
             path,
             out: BufWriter::new(file),
@@ -151,7 +155,11 @@ impl EventWriter {
 
     /// Write scalars (non-finite values are skipped) at `step` and flush.
     pub fn scalars(&mut self, step: u64, values: &[(&str, f32)]) -> Result<()> {
-        let finite: Vec<(&str, f32)> = values.iter().copied().filter(|(_, v)| v.is_finite()).collect();
+        let finite: Vec<(&str, f32)> = values
+            .iter()
+            .copied()
+            .filter(|(_, v)| v.is_finite())
+            .collect();
         if finite.is_empty() {
             return Ok(());
         }
@@ -184,9 +192,15 @@ mod tests {
         record(&mut buf, b"abc").unwrap();
         assert_eq!(buf.len(), 8 + 4 + 3 + 4);
         assert_eq!(u64::from_le_bytes(buf[0..8].try_into().unwrap()), 3);
-        assert_eq!(u32::from_le_bytes(buf[8..12].try_into().unwrap()), masked_crc(&buf[0..8]));
+        assert_eq!(
+            u32::from_le_bytes(buf[8..12].try_into().unwrap()),
+            masked_crc(&buf[0..8])
+        );
         assert_eq!(&buf[12..15], b"abc");
-        assert_eq!(u32::from_le_bytes(buf[15..19].try_into().unwrap()), masked_crc(b"abc"));
+        assert_eq!(
+            u32::from_le_bytes(buf[15..19].try_into().unwrap()),
+            masked_crc(b"abc")
+        );
     }
 
     #[test]

@@ -99,6 +99,34 @@ fn render_svg_after_some_steps() {
 }
 
 #[test]
+fn render_gif_animates_every_step_of_all_three_benchmarks() {
+    for env in ["gridworld-hunting", "pusher", "arm"] {
+        let path = tmp(&format!("episode-{env}.gif"));
+        let out = eatc(&[
+            "render",
+            "--env",
+            env,
+            "--steps",
+            "4",
+            "--width",
+            "200",
+            "--out",
+            path.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{env}: {}", text(&out.stderr));
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[..6], b"GIF89a", "{env}: not a GIF");
+        assert_eq!(bytes.last(), Some(&0x3B), "{env}: no GIF trailer");
+        let width = u16::from_le_bytes([bytes[6], bytes[7]]);
+        assert_eq!(width, 200, "{env}");
+        // one graphic control extension (frame delay) per frame: start + 4 steps
+        let frames = bytes.windows(3).filter(|w| w == &[0x21, 0xF9, 0x04]).count();
+        assert!(frames >= 5, "{env}: {frames} frames");
+        assert!(text(&out.stdout).contains("5 frames"), "{}", text(&out.stdout));
+    }
+}
+
+#[test]
 fn unknown_env_is_an_error_listing_the_known_names() {
     let out = eatc(&["render", "--env", "gridworld-fishing", "--out", "x.png"]);
     assert!(!out.status.success());
@@ -148,7 +176,7 @@ fn bad_seed_and_index_are_clear_errors() {
     let out = eatc(&["render", "--env", "gridworld-salad", "--out", "x.jpg"]);
     assert!(!out.status.success());
     assert!(
-        text(&out.stderr).contains(".png or .svg"),
+        text(&out.stderr).contains(".png, .svg or .gif"),
         "{}",
         text(&out.stderr)
     );
