@@ -373,7 +373,7 @@ fn render(args: &RenderArgs) -> Result<()> {
         scene
     };
     if animate {
-        frames.push(frame(env, 0, 0.0));
+        frames.push(frame(&*env, 0, 0.0));
     }
     let mut ret = 0.0;
     for t in 0..args.steps {
@@ -381,7 +381,7 @@ fn render(args: &RenderArgs) -> Result<()> {
         let out = env.step(&act, &mut rng, &mut obs);
         ret += out.reward;
         if animate {
-            frames.push(frame(env, t + 1, ret));
+            frames.push(frame(&*env, t + 1, ret));
         }
         if out.terminated || out.truncated {
             break;

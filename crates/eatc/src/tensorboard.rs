@@ -148,11 +148,6 @@ impl EventWriter {
         Ok(w)
     }
 
-    /// The file's path.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
     /// Write scalars (non-finite values are skipped) at `step` and flush.
     pub fn scalars(&mut self, step: u64, values: &[(&str, f32)]) -> Result<()> {
         let finite: Vec<(&str, f32)> = values

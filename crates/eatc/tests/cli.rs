@@ -120,9 +120,16 @@ fn render_gif_animates_every_step_of_all_three_benchmarks() {
         let width = u16::from_le_bytes([bytes[6], bytes[7]]);
         assert_eq!(width, 200, "{env}");
         // one graphic control extension (frame delay) per frame: start + 4 steps
-        let frames = bytes.windows(3).filter(|w| w == &[0x21, 0xF9, 0x04]).count();
+        let frames = bytes
+            .windows(3)
+            .filter(|w| *w == [0x21u8, 0xF9, 0x04])
+            .count();
         assert!(frames >= 5, "{env}: {frames} frames");
-        assert!(text(&out.stdout).contains("5 frames"), "{}", text(&out.stdout));
+        assert!(
+            text(&out.stdout).contains("5 frames"),
+            "{}",
+            text(&out.stdout)
+        );
     }
 }
 
