@@ -119,17 +119,21 @@ fn render_gif_animates_every_step_of_all_three_benchmarks() {
         assert_eq!(bytes.last(), Some(&0x3B), "{env}: no GIF trailer");
         let width = u16::from_le_bytes([bytes[6], bytes[7]]);
         assert_eq!(width, 200, "{env}");
-        // one graphic control extension (frame delay) per frame: start + 4 steps
-        let frames = bytes
+        // "wrote FILE (N frames)": the start state and one frame per step
+        // (fewer than 4 steps only if the random episode ended early)
+        let stdout = text(&out.stdout);
+        let n: usize = stdout
+            .rsplit_once('(')
+            .and_then(|(_, t)| t.split_whitespace().next())
+            .and_then(|t| t.parse().ok())
+            .unwrap_or_else(|| panic!("{env}: no frame count in {stdout:?}"));
+        assert!((2..=5).contains(&n), "{env}: {n} frames");
+        // one graphic control extension (the frame delay) per frame
+        let gce = bytes
             .windows(3)
             .filter(|w| *w == [0x21u8, 0xF9, 0x04])
             .count();
-        assert!(frames >= 5, "{env}: {frames} frames");
-        assert!(
-            text(&out.stdout).contains("5 frames"),
-            "{}",
-            text(&out.stdout)
-        );
+        assert!(gce >= n, "{env}: {gce} frame headers for {n} frames");
     }
 }
 
