@@ -99,6 +99,45 @@ fn render_svg_after_some_steps() {
 }
 
 #[test]
+fn render_gif_animates_every_step_of_all_three_benchmarks() {
+    for env in ["gridworld-hunting", "pusher", "arm"] {
+        let path = tmp(&format!("episode-{env}.gif"));
+        let out = eatc(&[
+            "render",
+            "--env",
+            env,
+            "--steps",
+            "4",
+            "--width",
+            "200",
+            "--out",
+            path.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{env}: {}", text(&out.stderr));
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[..6], b"GIF89a", "{env}: not a GIF");
+        assert_eq!(bytes.last(), Some(&0x3B), "{env}: no GIF trailer");
+        let width = u16::from_le_bytes([bytes[6], bytes[7]]);
+        assert_eq!(width, 200, "{env}");
+        // "wrote FILE (N frames)": the start state and one frame per step
+        // (fewer than 4 steps only if the random episode ended early)
+        let stdout = text(&out.stdout);
+        let n: usize = stdout
+            .rsplit_once('(')
+            .and_then(|(_, t)| t.split_whitespace().next())
+            .and_then(|t| t.parse().ok())
+            .unwrap_or_else(|| panic!("{env}: no frame count in {stdout:?}"));
+        assert!((2..=5).contains(&n), "{env}: {n} frames");
+        // one graphic control extension (the frame delay) per frame
+        let gce = bytes
+            .windows(3)
+            .filter(|w| *w == [0x21u8, 0xF9, 0x04])
+            .count();
+        assert!(gce >= n, "{env}: {gce} frame headers for {n} frames");
+    }
+}
+
+#[test]
 fn unknown_env_is_an_error_listing_the_known_names() {
     let out = eatc(&["render", "--env", "gridworld-fishing", "--out", "x.png"]);
     assert!(!out.status.success());
@@ -148,7 +187,7 @@ fn bad_seed_and_index_are_clear_errors() {
     let out = eatc(&["render", "--env", "gridworld-salad", "--out", "x.jpg"]);
     assert!(!out.status.success());
     assert!(
-        text(&out.stderr).contains(".png or .svg"),
+        text(&out.stderr).contains(".png, .svg or .gif"),
         "{}",
         text(&out.stderr)
     );
