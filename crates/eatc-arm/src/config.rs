@@ -18,6 +18,20 @@ pub enum ActionMode {
     JointVelocity,
 }
 
+/// Which check a task of the suite must pass before it is used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum TaskCheck {
+    /// A bounded RRT-Connect path in joint space from the start to a goal
+    /// configuration (the feasibility check of the environment generator).
+    Rrt,
+    /// The RRT path, and the scripted controller ([`RrtFollower`](crate::RrtFollower))
+    /// solves the task through the Cartesian action interface within the
+    /// horizon (so every task is solvable by the agent's own actions; about
+    /// 10–20 ms more per generated task).
+    #[default]
+    RrtAndScripted,
+}
+
 /// Axis-aligned bounds in the root frame (m).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Bounds3 {
@@ -86,11 +100,31 @@ pub struct ArmConfig {
     pub heldout_tasks_per_train_env: usize,
     /// Held-out test environments, one task each (default 100, paper A.3).
     pub test_tasks: usize,
-    /// Scale of the exploration term (default 0.3, the paper's EAT-C value).
+    /// Scale of the goal-distance shaping term
+    /// `goal_shaping_scale · (d_{t−1} − d_t) / goal_shaping_unit`, d = distance
+    /// of the end effector to the goal (default 1.0: 0.5 per step at full speed
+    /// straight at the goal, 13 over the average 0.66 m reach; 0 switches it off).
+    /// Potential-based (Ng et al. 1999): it sums to `scale · (d_0 − d_T) / unit`
+    /// over an episode, so it does not change which policies are optimal.
+    pub goal_shaping_scale: f64,
+    /// Distance unit of the shaping term (m; default 0.05, the unit the pusher's
+    /// shaping uses, ≈ one full-speed step of 0.025 m twice over).
+    pub goal_shaping_unit: f64,
+    /// Scale of the speed-only exploration term
+    /// `exploration_scale · 0.01 · min(1, ‖Δp_TCP‖ / (max_ee_speed · dt))`
+    /// (the paper's "small instantaneous reward after taking any action",
+    /// App. D; its factor is 0.3 for EAT-C). Default **0**: it pays for moving
+    /// in any direction — away from the goal or into a cube — so it says nothing
+    /// about the task; the goal-distance shaping replaces it. Kept as an option
+    /// for the paper's per-method factors.
     pub exploration_scale: f64,
-    /// Reward for reaching the final goal (default 150).
+    /// Reward for reaching the final goal (default 150, paid once by the
+    /// environment on the step that reaches it).
     pub success_reward: f64,
-    /// Reward added on a collision (default 0: the episode just ends).
+    /// Reward added on the step that ends in a collision (the episode
+    /// terminates). Default −10: 20 full-speed steps of shaping progress, so
+    /// that colliding is clearly worse than stopping short of a cube, yet small
+    /// against the 150 of a success.
     pub collision_reward: f64,
     /// Smallest start-to-goal distance of the end effector (m; default 0.25).
     pub min_goal_distance: f64,
@@ -108,6 +142,10 @@ pub struct ArmConfig {
     pub ik: IkConfig,
     /// RRT-Connect feasibility search.
     pub feasibility: RrtConfig,
+    /// What a generated task must pass (default: RRT and the scripted
+    /// controller; Cartesian action mode only — in joint-velocity mode the
+    /// RRT path itself is followable and only the RRT is checked).
+    pub task_check: TaskCheck,
 }
 
 impl Default for ArmConfig {
@@ -125,9 +163,11 @@ impl Default for ArmConfig {
             tasks_per_train_env: 20,
             heldout_tasks_per_train_env: 2,
             test_tasks: 100,
-            exploration_scale: 0.3,
+            goal_shaping_scale: 1.0,
+            goal_shaping_unit: 0.05,
+            exploration_scale: 0.0,
             success_reward: 150.0,
-            collision_reward: 0.0,
+            collision_reward: -10.0,
             min_goal_distance: 0.25,
             workspace: Bounds3 {
                 low: [0.10, -0.60, 0.02],
@@ -139,6 +179,7 @@ impl Default for ArmConfig {
             diffik: DiffIkConfig::default(),
             ik: IkConfig::default(),
             feasibility: RrtConfig::default(),
+            task_check: TaskCheck::default(),
         }
     }
 }
@@ -173,6 +214,7 @@ impl ArmConfig {
         positive("control_period", self.control_period)?;
         positive("max_ee_speed", self.max_ee_speed)?;
         positive("goal_tolerance", self.goal_tolerance)?;
+        positive("goal_shaping_unit", self.goal_shaping_unit)?;
         positive("feasibility.step", self.feasibility.step)?;
         positive("feasibility.resolution", self.feasibility.resolution)?;
         for (f, v) in [
@@ -190,6 +232,7 @@ impl ArmConfig {
             nonzero(f, v)?;
         }
         for (f, v) in [
+            ("goal_shaping_scale", self.goal_shaping_scale),
             ("exploration_scale", self.exploration_scale),
             ("success_reward", self.success_reward),
             ("collision_reward", self.collision_reward),

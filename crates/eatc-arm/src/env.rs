@@ -3,11 +3,12 @@
 
 use crate::chain::Chain;
 use crate::collision::{CollisionChecker, Obstacle};
-use crate::config::{ActionMode, ArmConfig};
+use crate::config::{ActionMode, ArmConfig, TaskCheck};
 use crate::diffik::{DiffIk, QpInfo};
 use crate::ik::PositionIk;
 use crate::pose::Iso;
 use crate::rrt::{rrt_connect, RrtOutcome};
+use crate::scripted::{RrtFollower, ScriptedConfig};
 use crate::ArmError;
 use eatc_core::{
     rng_from_seed, Env, EnvParams, EnvSpec, GoalEnv, Perturbable, Perturbation, Restore, Rng,
@@ -112,6 +113,7 @@ pub struct ArmEnv {
     state: ArmState,
     info: ArmStepInfo,
     counters: ArmCounters,
+    scripted_rejections: u64,
 }
 
 impl std::fmt::Debug for ArmEnv {
@@ -292,6 +294,7 @@ impl ArmEnv {
                 qp: None,
             },
             counters: ArmCounters::default(),
+            scripted_rejections: 0,
         };
         // park obstacles outside the workspace until a task is loaded
         let mut theta = Vec::with_capacity(PARAMS_PER_OBSTACLE * k);
@@ -333,6 +336,11 @@ impl ArmEnv {
     /// Lifetime counters (collisions, successes, proposals).
     pub fn counters(&self) -> ArmCounters {
         self.counters
+    }
+    /// Put back counters saved by [`ArmEnv::counters`] (a look-ahead step of
+    /// the scripted controller is not part of the environment's lifetime).
+    pub(crate) fn set_counters(&mut self, c: ArmCounters) {
+        self.counters = c;
     }
     /// The rest posture of the QP's posture term.
     pub fn rest_posture(&self) -> &[f64] {
@@ -502,7 +510,16 @@ impl ArmEnv {
             };
             let plan = self.plan(&start, &goal_q, &obstacles, rng.random());
             if plan.path.is_some() {
-                return data;
+                let check = match (self.cfg.task_check, self.cfg.action_mode) {
+                    (TaskCheck::Rrt, _) | (_, ActionMode::JointVelocity) => true,
+                    (TaskCheck::RrtAndScripted, ActionMode::CartesianVelocity) => {
+                        self.scripted_solves(task, &data, rng.random())
+                    }
+                };
+                if check {
+                    return data;
+                }
+                self.scripted_rejections += 1;
             }
             last = Some(data);
         }
@@ -516,6 +533,52 @@ impl ArmEnv {
             goal: self.ee_of(&self.rest.clone()),
             goal_q: self.rest.clone(),
         })
+    }
+
+    /// Whether the scripted controller solves the candidate task `data` (run
+    /// on a scratch episode; the state, step info and counters are put back).
+    fn scripted_solves(&mut self, task: TaskRef, data: &TaskData, seed: u64) -> bool {
+        let (state, info, counters) = (self.state.clone(), self.info, self.counters);
+        self.load(task, data.clone());
+        let mut ctl = RrtFollower::new(self, ScriptedConfig::default(), seed);
+        let out = ctl.run_episode(self, &mut rng_from_seed(seed));
+        self.state = state;
+        self.info = info;
+        self.counters = counters;
+        self.sync_obstacles();
+        out.success
+    }
+
+    /// Candidate tasks the scripted controller failed (RRT path found) and
+    /// that were resampled, over the environment's lifetime.
+    pub fn scripted_rejections(&self) -> u64 {
+        self.scripted_rejections
+    }
+
+    /// Start an episode of `task` from its generated data.
+    fn load(&mut self, task: TaskRef, data: TaskData) {
+        let ee = self.ee_of(&data.start_q);
+        let n = self.chain.dof();
+        self.state = ArmState {
+            task: Some(task),
+            q: data.start_q.clone(),
+            start_q: data.start_q,
+            qdot: vec![0.0; n],
+            theta: data.theta,
+            goal: data.goal,
+            goal_q: data.goal_q,
+            start_ee: ee,
+            ee,
+            steps: 0,
+            phase: 0,
+            done: false,
+            last_step_collided: false,
+        };
+        self.info = ArmStepInfo {
+            collided: false,
+            qp: None,
+        };
+        self.sync_obstacles();
     }
 
     /// Feasibility of obstacle parameters `theta` for the current episode: the
@@ -735,28 +798,7 @@ impl Env for ArmEnv {
             self.cache.insert(task, data);
         }
         let data = self.cache[&task].clone();
-        let ee = self.ee_of(&data.start_q);
-        let n = self.chain.dof();
-        self.state = ArmState {
-            task: Some(task),
-            q: data.start_q.clone(),
-            start_q: data.start_q,
-            qdot: vec![0.0; n],
-            theta: data.theta,
-            goal: data.goal,
-            goal_q: data.goal_q,
-            start_ee: ee,
-            ee,
-            steps: 0,
-            phase: 0,
-            done: false,
-            last_step_collided: false,
-        };
-        self.info = ArmStepInfo {
-            collided: false,
-            qp: None,
-        };
-        self.sync_obstacles();
+        self.load(task, data);
         self.write_obs(obs);
     }
 
@@ -832,15 +874,18 @@ impl Env for ArmEnv {
         let ee = DVec3::from_array(self.frames[self.frames.len() - 1].translation.to_array());
         self.state.ee = ee.to_array();
         self.state.steps += 1;
+        let goal = DVec3::from_array(self.state.goal);
         let moved = (ee - prev_ee).length() / (self.cfg.max_ee_speed * dt);
-        let mut reward = self.cfg.exploration_scale * 0.01 * moved.min(1.0);
+        let progress = (prev_ee - goal).length() - (ee - goal).length();
+        let mut reward = self.cfg.goal_shaping_scale * progress / self.cfg.goal_shaping_unit
+            + self.cfg.exploration_scale * 0.01 * moved.min(1.0);
         let mut out = StepOutcome::default();
         if collided {
             reward += self.cfg.collision_reward;
             out.terminated = true;
             self.state.done = true;
             self.counters.collisions += 1;
-        } else if (ee - DVec3::from_array(self.state.goal)).length() <= self.cfg.goal_tolerance {
+        } else if (ee - goal).length() <= self.cfg.goal_tolerance {
             reward += self.cfg.success_reward;
             out.terminated = true;
             out.success = true;
@@ -882,6 +927,11 @@ impl GoalEnv for ArmEnv {
             start[i] = self.state.start_ee[i] as f32;
             target[i] = self.state.goal[i] as f32;
         }
+    }
+    /// The last step ended in a collision (which also terminated the episode);
+    /// cleared by `reset` and by a new task placement.
+    fn collided(&self) -> bool {
+        self.state.last_step_collided
     }
     fn context(&self, out: &mut [f32]) {
         for (o, t) in out.iter_mut().zip(&self.state.theta) {

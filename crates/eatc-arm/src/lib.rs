@@ -44,19 +44,21 @@ mod kinematics;
 mod pose;
 mod render;
 mod rrt;
+mod scripted;
 
 pub use chain::{
     Chain, ChainJoint, JointKind, JointLimits, LinkGeometry, MeshPolicy, ShapeSpec,
     DEFAULT_VELOCITY_LIMIT,
 };
 pub use collision::{CollisionChecker, CollisionPair, CollisionReport, Obstacle};
-pub use config::{ActionMode, ArmConfig, Bounds3, ObstacleRanges};
+pub use config::{ActionMode, ArmConfig, Bounds3, ObstacleRanges, TaskCheck};
 pub use diffik::{DiffIk, DiffIkConfig, QpInfo};
 pub use env::{ArmCounters, ArmEnv, ArmState, ArmStepInfo, PARAMS_PER_OBSTACLE};
 pub use error::ArmError;
 pub use ik::{IkConfig, IkSolution, PositionIk};
 pub use pose::Iso;
 pub use rrt::{rrt_connect, RrtConfig, RrtOutcome};
+pub use scripted::{RrtFollower, ScriptedConfig, ScriptedOutcome};
 
 /// The bundled URDF text of `assets/arm7/arm7.urdf`.
 pub const ARM7_URDF: &str = include_str!("../../../assets/arm7/arm7.urdf");

@@ -200,8 +200,10 @@ fn driving_into_an_obstacle_terminates_and_is_counted() {
         }
     }
     let dir = placed.expect("some direction next to the hand is free");
+    assert!(!env.collided(), "no collision before the first step");
     let mut steps = 0;
-    loop {
+    let last = loop {
+        let before = DVec3::from_array(env.state().ee);
         let out = env.step(
             &[dir[0] as f32, dir[1] as f32, dir[2] as f32],
             &mut rng,
@@ -210,15 +212,83 @@ fn driving_into_an_obstacle_terminates_and_is_counted() {
         steps += 1;
         if out.terminated || out.truncated {
             assert!(out.terminated && !out.success, "{out:?}");
-            break;
+            break (out, before);
         }
+        assert!(!env.collided(), "collided() before the collision");
         assert!(steps < 50, "never hit the obstacle");
-    }
+    };
+    // the trainer's collision-rate metric reads GoalEnv::collided (issue 17)
+    assert!(env.collided(), "an episode ended by a collision must say so");
     assert!(env.last_step_collided());
     assert!(env.last_step_info().collided);
+    assert!(env.state().done);
     assert_eq!(env.counters().collisions, 1);
+    // the collision costs `collision_reward` on top of the step's shaping
+    let (out, before) = last;
+    let cfg = env.config();
+    let goal = DVec3::from_array(env.state().goal);
+    let ee = DVec3::from_array(env.state().ee);
+    let shaping = cfg.goal_shaping_scale * ((before - goal).length() - (ee - goal).length())
+        / cfg.goal_shaping_unit;
+    assert!(cfg.collision_reward < 0.0);
+    assert!(
+        (f64::from(out.reward) - (shaping + cfg.collision_reward)).abs() < 1e-4,
+        "{} vs {shaping} + {}",
+        out.reward,
+        cfg.collision_reward
+    );
     let scene = env.render(&Overlay::default());
     assert!(scene.caption.contains("COLLISION"));
+    env.reset(env.spec().suite.task(Split::Train, 0), &mut rng, &mut obs);
+    assert!(!env.collided(), "reset clears the collision flag");
+}
+
+#[test]
+fn reward_is_goal_distance_shaping_that_telescopes() {
+    let mut env = ArmEnv::new(small(ActionMode::CartesianVelocity)).unwrap();
+    let cfg = env.config().clone();
+    let mut rng = rng_from_seed(5);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    let mut checked_away = false;
+    for i in 0..env.spec().suite.len(Split::Train) {
+        env.reset(env.spec().suite.task(Split::Train, i), &mut rng, &mut obs);
+        let goal = DVec3::from_array(env.state().goal);
+        let d0 = (DVec3::from_array(env.state().ee) - goal).length();
+        // a step straight away from the goal is paid negatively: the old speed
+        // term paid any motion
+        if !checked_away {
+            let saved = env.save_state();
+            let a = greedy(&env);
+            let out = env.step(&[-a[0], -a[1], -a[2]], &mut rng, &mut obs);
+            let d1 = (DVec3::from_array(env.state().ee) - goal).length();
+            if !out.terminated && d1 > d0 + 1e-3 {
+                assert!(out.reward < 0.0, "moving away paid {}", out.reward);
+                let want = cfg.goal_shaping_scale * (d0 - d1) / cfg.goal_shaping_unit;
+                assert!((f64::from(out.reward) - want).abs() < 1e-4);
+                checked_away = true;
+            }
+            env.restore_state(&saved);
+        }
+        let mut ret = 0.0f64;
+        let out = loop {
+            let a = greedy(&env);
+            let out = env.step(&a, &mut rng, &mut obs);
+            ret += f64::from(out.reward);
+            if out.terminated || out.truncated {
+                break out;
+            }
+        };
+        let d_t = (DVec3::from_array(env.state().ee) - goal).length();
+        let mut want = cfg.goal_shaping_scale * (d0 - d_t) / cfg.goal_shaping_unit;
+        if out.success {
+            want += cfg.success_reward;
+        }
+        if env.collided() {
+            want += cfg.collision_reward;
+        }
+        assert!((ret - want).abs() < 1e-3, "task {i}: return {ret} vs {want}");
+    }
+    assert!(checked_away);
 }
 
 #[test]
