@@ -32,7 +32,11 @@ impl Tally {
     }
     fn line(&mut self, name: &str, split: &str) -> String {
         self.closest.sort_by(f64::total_cmp);
-        let median = self.closest.get(self.closest.len() / 2).copied().unwrap_or(0.0);
+        let median = self
+            .closest
+            .get(self.closest.len() / 2)
+            .copied()
+            .unwrap_or(0.0);
         format!(
             "{{\"controller\": \"{name}\", \"split\": \"{split}\", \"episodes\": {}, \"success\": {}, \"collisions\": {}, \"median_closest_m\": {median:.3}, \"mean_steps\": {:.1}}}",
             self.episodes,

@@ -92,6 +92,13 @@ pub struct ArmCounters {
 /// velocities as fractions of their limits, end-effector position, goal, goal −
 /// end effector, then per obstacle its centre relative to the end effector and
 /// its edge length. (The trainer appends the current sub-goal.)
+///
+/// Reward per step: the goal-distance shaping
+/// `goal_shaping_scale · (d_{t−1} − d_t) / goal_shaping_unit` (d = end effector
+/// → goal), the optional speed term (`exploration_scale`, default off), plus
+/// `success_reward` once on the step that reaches the goal or
+/// `collision_reward` on the step that collides (both terminate the episode;
+/// [`GoalEnv::collided`] reports the collision).
 pub struct ArmEnv {
     cfg: ArmConfig,
     spec: EnvSpec,

@@ -232,7 +232,14 @@ impl RrtFollower {
             let d = (ee - DVec3::from_array(o.center)).normalize_or_zero();
             out.push([d.x as f32, d.y as f32, d.z as f32]);
         }
-        for (i, s) in [(0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0), (2, -1.0)] {
+        for (i, s) in [
+            (0, 1.0),
+            (0, -1.0),
+            (1, 1.0),
+            (1, -1.0),
+            (2, 1.0),
+            (2, -1.0),
+        ] {
             let mut a = [0.0f32; 3];
             a[i] = s * 0.5;
             out.push(a);

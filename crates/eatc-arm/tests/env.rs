@@ -218,7 +218,10 @@ fn driving_into_an_obstacle_terminates_and_is_counted() {
         assert!(steps < 50, "never hit the obstacle");
     };
     // the trainer's collision-rate metric reads GoalEnv::collided (issue 17)
-    assert!(env.collided(), "an episode ended by a collision must say so");
+    assert!(
+        env.collided(),
+        "an episode ended by a collision must say so"
+    );
     assert!(env.last_step_collided());
     assert!(env.last_step_info().collided);
     assert!(env.state().done);
@@ -286,7 +289,10 @@ fn reward_is_goal_distance_shaping_that_telescopes() {
         if env.collided() {
             want += cfg.collision_reward;
         }
-        assert!((ret - want).abs() < 1e-3, "task {i}: return {ret} vs {want}");
+        assert!(
+            (ret - want).abs() < 1e-3,
+            "task {i}: return {ret} vs {want}"
+        );
     }
     assert!(checked_away);
 }
