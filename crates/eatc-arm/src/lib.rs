@@ -56,6 +56,8 @@ mod pose;
 #[cfg(feature = "ik")]
 mod render;
 mod rrt;
+#[cfg(feature = "ik")]
+mod scripted;
 
 pub use chain::{
     Chain, ChainJoint, JointKind, JointLimits, LinkGeometry, MeshPolicy, ShapeSpec,
@@ -63,7 +65,7 @@ pub use chain::{
 };
 pub use collision::{CollisionChecker, CollisionPair, CollisionReport, Obstacle};
 #[cfg(feature = "ik")]
-pub use config::{ActionMode, ArmConfig, Bounds3, ObstacleRanges};
+pub use config::{ActionMode, ArmConfig, Bounds3, ObstacleRanges, TaskCheck};
 #[cfg(feature = "ik")]
 pub use diffik::{DiffIk, DiffIkConfig, QpInfo};
 #[cfg(feature = "ik")]
@@ -73,6 +75,8 @@ pub use error::ArmError;
 pub use ik::{IkConfig, IkSolution, PositionIk};
 pub use pose::Iso;
 pub use rrt::{rrt_connect, RrtConfig, RrtOutcome};
+#[cfg(feature = "ik")]
+pub use scripted::{RrtFollower, ScriptedConfig, ScriptedOutcome};
 
 /// The bundled URDF text of `crates/eatc-arm/assets/arm7.urdf`.
 pub const ARM7_URDF: &str = include_str!("../assets/arm7.urdf");

@@ -767,13 +767,15 @@ mod tests {
             }
         }
         let mut completed = 0;
+        // stored rewards are scaled (trainer.reward_scale): 150 becomes 150 × scale
+        let full = 150.0 * h.trainer.reward_scale - 1e-6;
         for &e in &ends {
             let last = &stored[e - 1];
             assert!(
                 last.terminated || last.truncated,
                 "the episode's end is flagged"
             );
-            completed += (last.terminated && last.reward >= 150.0) as u64;
+            completed += (last.terminated && last.reward >= full) as u64;
         }
         assert_eq!(
             completed, solved,
