@@ -82,6 +82,9 @@ pub struct ArmCounters {
     pub successes: u64,
     /// Generator / parameter proposals reverted as infeasible.
     pub infeasible_proposals: u64,
+    /// Generator proposals reverted because a cube would have covered a
+    /// pending sub-goal.
+    pub protected_proposals: u64,
     /// Proposals accepted.
     pub accepted_proposals: u64,
 }
@@ -169,7 +172,7 @@ fn point_clear(p: [f64; 3], obstacles: &[Obstacle], margin: f64) -> bool {
 }
 
 impl ArmEnv {
-    /// The environment on the bundled arm (`assets/arm7/arm7.urdf`).
+    /// The environment on the bundled arm (`crates/eatc-arm/assets/arm7.urdf`).
     pub fn new(cfg: ArmConfig) -> Result<ArmEnv, ArmError> {
         Self::with_chain(cfg, Chain::arm7())
     }
@@ -641,7 +644,13 @@ impl ArmEnv {
         self.feasible_with(&theta).is_some()
     }
 
-    fn apply_theta(&mut self, mut theta: Vec<f64>) -> Perturbation {
+    fn apply_theta(&mut self, theta: Vec<f64>) -> Perturbation {
+        self.apply_theta_protecting(theta, &[])
+    }
+
+    /// [`Self::apply_theta`], refusing θ whose cubes come within ε of a
+    /// protected point (`(x, y, z)` triples: pending sub-goals of the tip).
+    fn apply_theta_protecting(&mut self, mut theta: Vec<f64>, protected: &[f32]) -> Perturbation {
         let r = self.cfg.obstacle_ranges;
         for (i, v) in theta.iter_mut().enumerate() {
             let j = i % PARAMS_PER_OBSTACLE;
@@ -650,6 +659,18 @@ impl ArmEnv {
             } else {
                 v.clamp(r.min[j], r.max[j])
             };
+        }
+        if !protected.is_empty() {
+            let mut cubes = Vec::new();
+            theta_to_obstacles(&theta, &mut cubes);
+            let covered = protected.chunks_exact(3).any(|g| {
+                let p = [f64::from(g[0]), f64::from(g[1]), f64::from(g[2])];
+                !point_clear(p, &cubes, self.cfg.goal_tolerance)
+            });
+            if covered {
+                self.counters.protected_proposals += 1;
+                return Perturbation::RevertedProtected;
+            }
         }
         match self.feasible_with(&theta) {
             Some(goal_q) => {
@@ -940,6 +961,11 @@ impl GoalEnv for ArmEnv {
     fn collided(&self) -> bool {
         self.state.last_step_collided
     }
+    /// The environment pays `success_reward` (150) on the solving step; the
+    /// trainer adds no second 150 on top.
+    fn success_reward(&self) -> f32 {
+        self.cfg.success_reward as f32
+    }
     fn context(&self, out: &mut [f32]) {
         for (o, t) in out.iter_mut().zip(&self.state.theta) {
             *o = *t as f32;
@@ -1000,6 +1026,12 @@ impl Perturbable for ArmEnv {
     /// b = Δθ (metres): clipped per Eq. 5 to ±`step`, added to θ, clipped into
     /// `[min, max]`, then feasibility-checked.
     fn perturb(&mut self, b: &[f32]) -> Perturbation {
+        self.perturb_protecting(b, &[])
+    }
+
+    /// Also reverts ([`Perturbation::RevertedProtected`]) a change that puts
+    /// a cube within ε of a protected point (the pending sub-goals of the tip).
+    fn perturb_protecting(&mut self, b: &[f32], protected: &[f32]) -> Perturbation {
         assert_eq!(
             b.len(),
             self.perturbation_space.flat_dim(),
@@ -1014,7 +1046,7 @@ impl Perturbable for ArmEnv {
             .zip(&delta)
             .map(|(t, d)| t + f64::from(*d))
             .collect();
-        self.apply_theta(theta)
+        self.apply_theta_protecting(theta, protected)
     }
 }
 
