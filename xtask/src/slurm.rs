@@ -2,7 +2,8 @@
 //! one array task per run, resumable exactly like the local sweep.
 //!
 //! Each array task looks at its run folder: `summary.json` → nothing to do;
-//! `checkpoint/COMPLETE` → `eatc train --resume`; otherwise a fresh run
+//! a complete checkpoint (`COMPLETE` in `checkpoint/`, `checkpoint.tmp/` or
+//! `checkpoint.old/`) → `eatc train --resume`; otherwise a fresh run
 //! (`--force` when the folder exists). Re-submitting the same script after a
 //! time-out or a node failure therefore finishes the sweep without redoing
 //! finished work. Output goes to the same per-run logs as the local sweep.
@@ -114,7 +115,7 @@ if [ -f "$DIR/summary.json" ]; then
   exit 0
 fi
 STATUS=0
-if [ -f "$DIR/checkpoint/COMPLETE" ]; then
+if [ -f "$DIR/checkpoint/COMPLETE" ] || [ -f "$DIR/checkpoint.tmp/COMPLETE" ] || [ -f "$DIR/checkpoint.old/COMPLETE" ]; then
   echo "=== slurm task $TASK${SLURM_JOB_ID:+ (job $SLURM_JOB_ID)}: $RUN (resume)" >> "$LOG"
   START=$(wc -c < "$LOG")
   "$EATC" train --resume "$DIR" --threads "$THREADS" --quiet >> "$LOG" 2>&1 || STATUS=$?

@@ -1187,3 +1187,38 @@ mod shipped {
         assert_eq!(smoke.preset, "smoke");
     }
 }
+
+/// Random and mutated sweep files parse to an error, never a panic.
+#[cfg(test)]
+mod fuzz {
+    use super::*;
+    use crate::testutil::SMOKE;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+
+        #[test]
+        fn a_mutated_sweep_file_is_an_error_or_a_sweep(
+            edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 0..8),
+            cut in any::<usize>(),
+        ) {
+            let mut b = SMOKE.as_bytes().to_vec();
+            for (i, v) in edits {
+                let n = b.len();
+                b[i % n] = v;
+            }
+            if cut % 3 == 0 {
+                let n = b.len();
+                b.truncate(cut / 3 % (n + 1));
+            }
+            let text = String::from_utf8_lossy(&b);
+            let _ = Sweep::parse(&text, "fuzz", Path::new("."));
+        }
+
+        #[test]
+        fn random_text_is_an_error(text in "\\PC{0,200}") {
+            let _ = Sweep::parse(&text, "fuzz", Path::new("."));
+        }
+    }
+}

@@ -1,9 +1,12 @@
 //! `cargo xtask sweep`: run every run of a sweep, N at a time, resumably.
 //!
 //! One `eatc train` process per run. A run folder is *finished* when it holds
-//! `summary.json`, *interrupted* when it holds `checkpoint/COMPLETE` but no
-//! summary (continued with `eatc train --resume`), otherwise started fresh
-//! (with `--force` if the folder exists). Each run's output goes to
+//! `summary.json`, *interrupted* when it holds a complete checkpoint
+//! (`COMPLETE` in `checkpoint/`, or in `checkpoint.tmp/` or
+//! `checkpoint.old/` after a kill mid-write) but no summary (continued with
+//! `eatc train --resume`), *busy* while another process holds its lock
+//! (`.eatc.lock`; skipped), otherwise started fresh (with `--force` if the
+//! folder exists). Each run's output goes to
 //! `<sweep>/logs/<method>--<benchmark>--seed-<s>.log` (appended per attempt).
 //! A failing run is reported with its log and does not stop the others; a
 //! method the `eatc` build rejects is reported as not implemented and its
@@ -26,8 +29,11 @@ use std::time::{Duration, Instant};
 pub enum RunState {
     /// `summary.json` exists: nothing to do.
     Finished,
-    /// `checkpoint/COMPLETE` exists without a summary: resume.
+    /// A complete checkpoint exists without a summary: resume.
     Interrupted,
+    /// Another process (an `eatc train` of another sweep) holds the run
+    /// folder's lock: leave it alone.
+    Busy,
     /// The folder exists without a valid checkpoint: start over with `--force`.
     Stale,
     /// No folder yet.
@@ -36,15 +42,53 @@ pub enum RunState {
 
 /// The state of the run folder `dir`.
 pub fn run_state(dir: &Path) -> RunState {
-    if dir.join("summary.json").is_file() {
+    if is_locked(dir) {
+        RunState::Busy
+    } else if dir.join("summary.json").is_file() {
         RunState::Finished
-    } else if dir.join("checkpoint").join("COMPLETE").is_file() {
+    } else if has_checkpoint(dir) {
         RunState::Interrupted
     } else if dir.exists() {
         RunState::Stale
     } else {
         RunState::Absent
     }
+}
+
+/// The checkpoint folders `eatc` leaves complete at every instant of a
+/// checkpoint write (its `run_dir.rs`): any one with `COMPLETE` will do.
+const CHECKPOINT_DIRS: [&str; 3] = ["checkpoint", "checkpoint.tmp", "checkpoint.old"];
+
+/// Whether the run folder holds a complete checkpoint `eatc train --resume`
+/// can continue from.
+pub fn has_checkpoint(dir: &Path) -> bool {
+    CHECKPOINT_DIRS
+        .iter()
+        .any(|d| dir.join(d).join("COMPLETE").is_file())
+}
+
+/// The lock file `eatc train` holds an exclusive OS lock on for a run's life.
+const LOCK: &str = ".eatc.lock";
+
+/// Whether another process holds the run folder's lock (tried without
+/// waiting, and released at once).
+pub fn is_locked(dir: &Path) -> bool {
+    let Ok(f) = OpenOptions::new().read(true).write(true).open(dir.join(LOCK)) else {
+        return false;
+    };
+    match fs4::fs_std::FileExt::try_lock(&f) {
+        Ok(()) => {
+            let _ = fs4::fs_std::FileExt::unlock(&f);
+            false
+        }
+        Err(fs4::TryLockError::WouldBlock) => true,
+        Err(fs4::TryLockError::Error(_)) => false,
+    }
+}
+
+/// The pid in a run folder's lock file.
+fn lock_holder(dir: &Path) -> Option<u32> {
+    fs::read_to_string(dir.join(LOCK)).ok()?.trim().parse().ok()
 }
 
 /// How one attempt of a run ended.
@@ -111,6 +155,11 @@ pub enum Outcome {
     },
     /// The `eatc` build does not implement the method.
     NotImplemented,
+    /// Another process was writing the run folder: left alone.
+    Busy {
+        /// That process, if its lock file names it.
+        pid: Option<u32>,
+    },
 }
 
 /// Result of one run.
@@ -175,16 +224,38 @@ pub fn record_spec(dir: &Path, sweep: &Sweep) -> Result<()> {
     fs::create_dir_all(dir.join("logs"))
         .with_context(|| format!("creating {}", dir.join("logs").display()))?;
     let path = dir.join("sweep.toml");
-    if let Ok(old) = fs::read_to_string(&path) {
-        if old != sweep.source {
-            eprintln!(
-                "warning: {} differs from the sweep file; finished runs keep their old settings \
-                 (delete them or use a new sweep name to redo them)",
-                path.display()
-            );
-        }
+    let Ok(old) = fs::read_to_string(&path) else {
+        return fs::write(&path, &sweep.source)
+            .with_context(|| format!("writing {}", path.display()));
+    };
+    if old == sweep.source {
+        return Ok(());
     }
-    fs::write(&path, &sweep.source).with_context(|| format!("writing {}", path.display()))
+    // sweep.toml keeps the settings the first runs were made with; each
+    // different version of the file is kept beside it (sweep-2.toml, ...)
+    let mut n = 2;
+    let newer = loop {
+        let p = dir.join(format!("sweep-{n}.toml"));
+        match fs::read_to_string(&p) {
+            Ok(t) if t == sweep.source => break None,
+            Ok(_) => n += 1,
+            Err(_) => break Some(p),
+        }
+    };
+    if let Some(p) = &newer {
+        fs::write(p, &sweep.source).with_context(|| format!("writing {}", p.display()))?;
+    }
+    eprintln!(
+        "warning: {} differs from the sweep file; finished runs keep their old settings \
+         (delete them or use a new sweep name to redo them); {} is left as it was and this \
+         version is recorded as {}",
+        path.display(),
+        path.display(),
+        newer
+            .unwrap_or_else(|| dir.join(format!("sweep-{n}.toml")))
+            .display()
+    );
+    Ok(())
 }
 
 /// Whether the log text of a failed attempt says the method is unknown to
@@ -262,6 +333,11 @@ fn run_one(
     let state = run_state(dir);
     let (args, resumed) = match state {
         RunState::Finished => return Ok(Outcome::Skipped),
+        RunState::Busy => {
+            return Ok(Outcome::Busy {
+                pid: lock_holder(dir),
+            })
+        }
         RunState::Interrupted => (sweep.resume_args(dir), true),
         RunState::Stale => (sweep.train_args(run, dir, true), false),
         RunState::Absent => (sweep.train_args(run, dir, false), false),
@@ -456,6 +532,11 @@ pub fn execute(
                         run.label(),
                         log.display()
                     ),
+                    Outcome::Busy { pid } => format!(
+                        "[{k}/{todo}] busy {}: in use by {} (its .eatc.lock); skipped",
+                        run.label(),
+                        pid.map_or_else(|| "another process".to_string(), |p| format!("process {p}"))
+                    ),
                     Outcome::NotImplemented if !skip => format!(
                         "[{k}/{todo}] n/a  {}: method `{}` is not implemented by this eatc build \
                          (for {}); skipping its other runs there (log: {})",
@@ -511,15 +592,21 @@ pub fn summary_text(sweep: &Sweep, res: &SweepResult) -> String {
     let resumed = res.count(|o| *o == Outcome::Done { resumed: true });
     let failed = res.failed();
     let na = res.count(|o| *o == Outcome::NotImplemented);
+    let busy = res.count(|o| matches!(o, Outcome::Busy { .. }));
     s.push_str(&format!(
-        "sweep {}: {} runs — {} ran ({} resumed), {} already finished, {} failed, {} not implemented\n",
+        "sweep {}: {} runs — {} ran ({} resumed), {} already finished, {} failed, {} not implemented{}\n",
         sweep.name,
         res.runs.len(),
         done,
         resumed,
         skipped,
         failed.len(),
-        na
+        na,
+        if busy > 0 {
+            format!(", {busy} skipped as in use by another process")
+        } else {
+            String::new()
+        }
     ));
     for f in &failed {
         if let Outcome::Failed { reason, .. } = &f.outcome {
@@ -550,6 +637,7 @@ pub fn plan_text(sweep: &Sweep, root: &Path) -> String {
         let d = r.dir(&dir);
         let (state, args) = match run_state(&d) {
             RunState::Finished => ("finished", Vec::new()),
+            RunState::Busy => ("busy", Vec::new()),
             RunState::Interrupted => ("resume", sweep.resume_args(&d)),
             RunState::Stale => ("restart", sweep.train_args(&r, &d, true)),
             RunState::Absent => ("new", sweep.train_args(&r, &d, false)),
@@ -688,6 +776,70 @@ mod tests {
             "second sweep ran nothing"
         );
         assert_eq!(r2.count(|o| *o == Outcome::Skipped), n);
+    }
+
+    #[test]
+    fn a_checkpoint_write_killed_between_its_renames_is_resumed_not_restarted() {
+        let root = temp_dir("sweep-renames");
+        let d = root.join("run");
+        // the state a kill leaves between `checkpoint` -> `checkpoint.old`
+        // and `checkpoint.tmp` -> `checkpoint`: two complete copies, neither
+        // under the installed name
+        for name in ["checkpoint.old", "checkpoint.tmp"] {
+            fs::create_dir_all(d.join(name)).unwrap();
+            fs::write(d.join(name).join("COMPLETE"), "ok\n").unwrap();
+        }
+        assert_eq!(run_state(&d), RunState::Interrupted);
+        fs::remove_file(d.join("checkpoint.tmp/COMPLETE")).unwrap();
+        assert_eq!(run_state(&d), RunState::Interrupted);
+        fs::remove_file(d.join("checkpoint.old/COMPLETE")).unwrap();
+        assert_eq!(run_state(&d), RunState::Stale);
+    }
+
+    #[test]
+    fn a_run_another_process_holds_is_skipped() {
+        let root = temp_dir("sweep-busy");
+        let sweep = Sweep::parse(SMOKE, "smoke", Path::new(".")).unwrap();
+        let runs = sweep.runs();
+        let sdir = root.join("smoke");
+        let busy = runs[0].dir(&sdir);
+        fs::create_dir_all(&busy).unwrap();
+        let lock = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .open(busy.join(LOCK))
+            .unwrap();
+        fs4::fs_std::FileExt::try_lock(&lock).unwrap();
+        fs::write(busy.join(LOCK), "4242\n").unwrap();
+        // a lock held in this process still blocks another open of the file
+        assert_eq!(run_state(&busy), RunState::Busy);
+        assert!(plan_text(&sweep, &root).contains("busy"));
+        let fake = Fake::new();
+        let res = execute(&sweep, &root, &fake, &opts(2)).unwrap();
+        assert_eq!(res.runs[0].outcome, Outcome::Busy { pid: Some(4242) });
+        assert_eq!(fake.calls.load(Ordering::SeqCst), runs.len() - 1);
+        assert!(summary_text(&sweep, &res).contains("1 skipped as in use"));
+        // released: the next sweep runs it
+        fs4::fs_std::FileExt::unlock(&lock).unwrap();
+        drop(lock);
+        assert_eq!(run_state(&busy), RunState::Stale);
+    }
+
+    #[test]
+    fn a_changed_sweep_file_keeps_the_recorded_one() {
+        let root = temp_dir("sweep-spec");
+        let a = Sweep::parse(SMOKE, "smoke", Path::new(".")).unwrap();
+        let changed = SMOKE.replace("seeds = [0, 1]", "seeds = [0, 1, 2]");
+        let b = Sweep::parse(&changed, "smoke", Path::new(".")).unwrap();
+        let dir = root.join("smoke");
+        record_spec(&dir, &a).unwrap();
+        record_spec(&dir, &b).unwrap();
+        record_spec(&dir, &b).unwrap();
+        assert_eq!(fs::read_to_string(dir.join("sweep.toml")).unwrap(), a.source);
+        assert_eq!(fs::read_to_string(dir.join("sweep-2.toml")).unwrap(), b.source);
+        assert!(!dir.join("sweep-3.toml").exists());
     }
 
     #[test]

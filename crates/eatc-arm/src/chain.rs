@@ -11,6 +11,64 @@ use std::path::Path;
 /// 2 rad/s (or m/s for prismatic joints).
 pub const DEFAULT_VELOCITY_LIMIT: f64 = 2.0;
 
+/// The deepest element nesting a URDF may have before it is parsed (a
+/// URDF's deepest path, robot → link → collision → geometry → box, is 5).
+pub const MAX_XML_DEPTH: usize = 64;
+
+/// The deepest element nesting of an XML text, by a scan of its tags
+/// (comments, processing instructions, declarations and CDATA skipped;
+/// quoted attribute values may hold `>`). Malformed text gives some number;
+/// the parser reports the error itself.
+pub fn xml_depth(text: &str) -> usize {
+    let b = text.as_bytes();
+    let (mut i, mut depth, mut max) = (0usize, 0usize, 0usize);
+    let skip_to = |from: usize, end: &[u8]| -> usize {
+        b[from..]
+            .windows(end.len())
+            .position(|w| w == end)
+            .map_or(b.len(), |p| from + p + end.len())
+    };
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &b[i..];
+        if rest.starts_with(b"<!--") {
+            i = skip_to(i + 4, b"-->");
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = skip_to(i + 9, b"]]>");
+        } else if rest.starts_with(b"<?") {
+            i = skip_to(i + 2, b"?>");
+        } else if rest.starts_with(b"<!") {
+            i = skip_to(i + 2, b">");
+        } else if rest.starts_with(b"</") {
+            depth = depth.saturating_sub(1);
+            i = skip_to(i + 2, b">");
+        } else {
+            // an opening tag: find its end outside quotes
+            let mut j = i + 1;
+            let mut quote = None;
+            while j < b.len() {
+                match (quote, b[j]) {
+                    (None, q @ (b'"' | b'\'')) => quote = Some(q),
+                    (Some(q), c) if c == q => quote = None,
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            let self_closing = j > i + 1 && j < b.len() && b[j - 1] == b'/';
+            if !self_closing {
+                depth += 1;
+                max = max.max(depth);
+            }
+            i = j + 1;
+        }
+    }
+    max
+}
+
 /// What to do with `<mesh>` collision elements (meshes are not loaded).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum MeshPolicy {
@@ -190,6 +248,17 @@ impl Chain {
         meshes: MeshPolicy,
         origin: Option<&Path>,
     ) -> Result<Chain, ArmError> {
+        // the XML parser recurses per nesting level: a deep document would
+        // overflow the stack instead of being reported
+        let depth = xml_depth(text);
+        if depth > MAX_XML_DEPTH {
+            return Err(ArmError::MalformedUrdf {
+                origin: origin.map(Path::to_path_buf),
+                message: format!(
+                    "elements nested {depth} deep (at most {MAX_XML_DEPTH}; a URDF needs about 4)"
+                ),
+            });
+        }
         let robot = urdf_rs::read_from_string(text).map_err(|e| ArmError::MalformedUrdf {
             origin: origin.map(Path::to_path_buf),
             message: e.to_string(),
@@ -251,15 +320,29 @@ impl Chain {
                     .collect::<Vec<_>>()
                     .join(", "),
             })?,
-            None => match (0..robot.links.len()).rev().find(|&i| !has_child[i]) {
-                Some(i) => i,
-                None => {
-                    return Err(ArmError::Loop {
-                        link: robot.links[0].name.clone(),
-                        detail: "every link has a child joint (a cycle)".into(),
-                    })
+            None => {
+                let leaves: Vec<usize> = (0..robot.links.len()).filter(|&i| !has_child[i]).collect();
+                match leaves.as_slice() {
+                    [i] => *i,
+                    [] => {
+                        return Err(ArmError::Loop {
+                            link: robot.links[0].name.clone(),
+                            detail: "every link has a child joint (a cycle)".into(),
+                        })
+                    }
+                    many => {
+                        return Err(ArmError::AmbiguousTip {
+                            robot: robot.name.clone(),
+                            count: many.len(),
+                            candidates: many
+                                .iter()
+                                .map(|&i| format!("`{}`", robot.links[i].name))
+                                .collect::<Vec<_>>()
+                                .join(", "),
+                        })
+                    }
                 }
-            },
+            }
         };
         // walk up from the tip
         let mut rev_joints = Vec::new();

@@ -103,10 +103,9 @@ pub fn ik_json_chain(chain: &Chain, target: [f64; 3]) -> Result<String, ArmError
         });
     }
     if chain.dof() == 0 {
-        return Err(ArmError::DofMismatch {
-            chain: chain.tip_name().into(),
-            expected: 1,
-            got: 0,
+        return Err(ArmError::NoJoints {
+            root: chain.links().first().cloned().unwrap_or_default(),
+            tip: chain.tip_name().into(),
         });
     }
     let mut ik = PositionIk::new(

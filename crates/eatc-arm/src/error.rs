@@ -62,6 +62,25 @@ pub enum ArmError {
         /// Comma-separated link names.
         available: String,
     },
+    /// No `--tip` was given and the robot has several leaf links (a branched
+    /// tree, or a second chain not connected to the first).
+    #[error("URDF: robot `{robot}` has {} leaf links that could be the tip: {candidates}; name one with --tip", .count)]
+    AmbiguousTip {
+        /// Robot name.
+        robot: String,
+        /// How many.
+        count: usize,
+        /// Comma-separated leaf link names.
+        candidates: String,
+    },
+    /// The chain to the tip has no movable joint (IK has nothing to move).
+    #[error("URDF: the chain from `{root}` to tip `{tip}` has no movable joint (only fixed joints or none); inverse kinematics needs at least one")]
+    NoJoints {
+        /// The chain's root link.
+        root: String,
+        /// The chain's tip link.
+        tip: String,
+    },
     /// The robot has no links.
     #[error("URDF: robot `{robot}` has no links")]
     NoLinks {

@@ -179,3 +179,57 @@ fn file_errors_name_the_file() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_branched_or_disconnected_urdf_needs_a_named_tip() {
+    // a branch: base -> arm -> hand, and base -> camera
+    let branched = format!(
+        r#"<robot name="r"><link name="base"/><link name="arm"/><link name="hand"/><link name="camera"/>
+        {}{}{}</robot>"#,
+        joint("j1", "base", "arm"),
+        joint("j2", "arm", "hand"),
+        joint("jc", "base", "camera")
+    );
+    // a second chain not connected to the first
+    let disconnected = format!(
+        r#"<robot name="r"><link name="base"/><link name="hand"/><link name="o1"/><link name="o2"/>
+        {}{}</robot>"#,
+        joint("j1", "base", "hand"),
+        joint("jo", "o1", "o2")
+    );
+    for (urdf, tips) in [(&branched, ["hand", "camera"]), (&disconnected, ["hand", "o2"])] {
+        let e = load(urdf, None).unwrap_err();
+        assert!(matches!(e, ArmError::AmbiguousTip { count: 2, .. }), "{e}");
+        let msg = e.to_string();
+        for t in tips {
+            assert!(msg.contains(&format!("`{t}`")) && msg.contains("--tip"), "{msg}");
+        }
+        // naming the tip chooses the chain
+        let c = load(urdf, Some("hand")).unwrap();
+        assert_eq!(c.tip_name(), "hand");
+    }
+}
+
+#[test]
+fn deeply_nested_xml_is_an_error_not_a_stack_overflow() {
+    let n = 20_000;
+    let deep = format!(
+        r#"<robot name="r"><link name="a"/>{}{}</robot>"#,
+        "<x>".repeat(n),
+        "</x>".repeat(n)
+    );
+    let e = load(&deep, None).unwrap_err();
+    assert!(e.to_string().contains("nested"), "{e}");
+    assert_eq!(eatc_arm::xml_depth("<a><b/><c x='>'><d></d></c><!-- <e> --></a>"), 3);
+}
+
+#[test]
+fn ik_on_a_chain_without_joints_says_so() {
+    let dir = std::env::temp_dir().join(format!("eatc-arm-nojoint-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("rigid.urdf");
+    std::fs::write(&path, r#"<robot name="rigid"><link name="only"/></robot>"#).unwrap();
+    let e = eatc_arm::cli::ik_json(&path, None, [0.1, 0.0, 0.0]).unwrap_err();
+    assert!(matches!(e, ArmError::NoJoints { .. }), "{e}");
+    assert!(e.to_string().contains("no movable joint"), "{e}");
+}

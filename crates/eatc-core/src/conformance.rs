@@ -359,3 +359,151 @@ where
     }
     Ok(())
 }
+
+/// What [`check_collisions`] saw.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CollisionStats {
+    /// Episodes rolled out.
+    pub episodes: usize,
+    /// Episodes that ended (terminated) in a collision by the witness.
+    pub collision_ends: usize,
+    /// Steps the witness reported a collision on.
+    pub collision_steps: usize,
+}
+
+/// [`GoalEnv::collided`] agrees with the simulator's own collision test.
+///
+/// `in_collision` is that test, independent of `collided()` (the arm's
+/// geometric check of its current configuration, say). Over random-action
+/// episodes of the training tasks, after every step: a step the witness
+/// says collided must have `collided() == true`, and `collided()` must not
+/// report a collision the witness does not see. A simulator that ends
+/// episodes in collision but keeps the default `collided()` (always
+/// `false`) fails here — its collision-rate metric would read 0.
+///
+/// The returned counts let the caller assert the check was exercised
+/// (`collision_ends > 0`): random actions that never collide prove nothing.
+pub fn check_collisions<E: GoalEnv>(
+    env: &mut E,
+    cfg: &CheckConfig,
+    mut in_collision: impl FnMut(&E) -> bool,
+) -> Result<CollisionStats, ConformanceError> {
+    let spec = env.spec().clone();
+    let mut rng = rng_from_seed(cfg.seed ^ 0xc011_1de5);
+    let mut obs = vec![0.0; spec.observation.flat_dim()];
+    let mut act = vec![0.0; spec.action.flat_dim()];
+    let mut stats = CollisionStats::default();
+    let n = spec.suite.len(Split::Train);
+    for i in 0..cfg.tasks.max(1) {
+        env.reset(
+            spec.suite.task(Split::Train, (i * 7919) % n),
+            &mut rng,
+            &mut obs,
+        );
+        stats.episodes += 1;
+        for step in 0..cfg.steps.min(spec.horizon + 1) {
+            random_action(&spec.action, &mut rng, &mut act);
+            let out = env.step(&act, &mut rng, &mut obs);
+            let (witness, said) = (in_collision(env), env.collided());
+            if witness != said {
+                return Err(ConformanceError::Contract {
+                    env: spec.name.clone(),
+                    what: format!(
+                        "episode {i}, step {step}: the simulator's collision test says {witness} \
+                         but collided() says {said}{}",
+                        if witness && out.terminated {
+                            " although the episode ended in that collision \
+                             (does the simulator override GoalEnv::collided?)"
+                        } else {
+                            ""
+                        }
+                    ),
+                });
+            }
+            stats.collision_steps += usize::from(witness);
+            if out.terminated || out.truncated {
+                stats.collision_ends += usize::from(witness && out.terminated);
+                break;
+            }
+        }
+    }
+    Ok(stats)
+}
+
+#[cfg(test)]
+mod collision_tests {
+    use super::*;
+    use crate::testing::PointEnv;
+    use crate::{Env, EnvSpec, Rng, StepOutcome, TaskRef};
+
+    /// The point environment with walls near the left and bottom edges that
+    /// end the episode on contact; `honest` decides whether `collided()`
+    /// reports it (the arm's bug was the default `false`).
+    struct Walled {
+        inner: PointEnv,
+        hit: bool,
+        honest: bool,
+    }
+
+    impl Env for Walled {
+        fn spec(&self) -> &EnvSpec {
+            self.inner.spec()
+        }
+        fn reset(&mut self, task: TaskRef, rng: &mut Rng, obs: &mut [f32]) {
+            self.hit = false;
+            self.inner.reset(task, rng, obs);
+        }
+        fn step(&mut self, action: &[f32], rng: &mut Rng, obs: &mut [f32]) -> StepOutcome {
+            let mut out = self.inner.step(action, rng, obs);
+            let mut p = [0.0; 2];
+            self.inner.achieved_goal(&mut p);
+            self.hit = p[0] < 0.08 || p[1] < 0.08;
+            out.terminated |= self.hit;
+            out
+        }
+        fn observe(&self, obs: &mut [f32]) {
+            self.inner.observe(obs);
+        }
+    }
+
+    impl GoalEnv for Walled {
+        fn phases(&self) -> usize {
+            self.inner.phases()
+        }
+        fn phase(&self) -> usize {
+            self.inner.phase()
+        }
+        fn achieved_goal(&self, out: &mut [f32]) {
+            self.inner.achieved_goal(out);
+        }
+        fn phase_endpoints(&self, p: usize, start: &mut [f32], target: &mut [f32]) {
+            self.inner.phase_endpoints(p, start, target);
+        }
+        fn context(&self, out: &mut [f32]) {
+            self.inner.context(out);
+        }
+        fn collided(&self) -> bool {
+            self.honest && self.hit
+        }
+    }
+
+    fn walled(honest: bool) -> Walled {
+        Walled {
+            inner: PointEnv::new(1),
+            hit: false,
+            honest,
+        }
+    }
+
+    #[test]
+    fn a_simulator_that_ends_in_collision_must_say_so() {
+        let cfg = CheckConfig::default();
+        let stats = check_collisions(&mut walled(true), &cfg, |e| e.hit).unwrap();
+        assert!(stats.collision_ends > 0, "{stats:?}");
+        let e = check_collisions(&mut walled(false), &cfg, |e| e.hit).unwrap_err();
+        assert!(e.to_string().contains("override GoalEnv::collided"), "{e}");
+        // and collided() may not invent collisions
+        let e = check_collisions(&mut walled(true), &cfg, |_| false).unwrap_err();
+        assert!(e.to_string().contains("collided() says true"), "{e}");
+    }
+}

@@ -1,5 +1,6 @@
 //! Planner hyperparameters.
 
+use crate::planner::PlannerError;
 use serde::{Deserialize, Serialize};
 
 /// Settings of [`crate::PathPlanner`]. The paper gives no planner
@@ -65,6 +66,87 @@ impl Default for PlannerConfig {
             cost_warmup_steps: 100,
             prior_steps_per_unit: 0.0,
             max_grad_norm: 1.0,
+        }
+    }
+}
+
+impl PlannerConfig {
+    /// Check every field; the error names the field (`planner.KEY`) and its
+    /// value. [`crate::PathPlanner::new`]'s own checks are a subset.
+    pub fn validate(&self) -> Result<(), PlannerError> {
+        fn bad(key: &str, v: impl std::fmt::Display, why: &str) -> Result<(), PlannerError> {
+            Err(PlannerError::Config(format!("planner.{key} = {v} ({why})")))
+        }
+        if self.hidden.is_empty() || self.hidden.contains(&0) {
+            return bad("hidden", format!("{:?}", self.hidden), "non-empty, no zero");
+        }
+        for (key, v) in [("lr", self.lr), ("cost_lr", self.cost_lr)] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(key, v, "must be finite and > 0");
+            }
+        }
+        for (key, v) in [
+            ("init_log_std", self.init_log_std),
+            ("min_log_std", self.min_log_std),
+            ("max_log_std", self.max_log_std),
+        ] {
+            if !v.is_finite() {
+                return bad(key, v, "must be finite");
+            }
+        }
+        if self.min_log_std > self.max_log_std {
+            return bad(
+                "min_log_std",
+                self.min_log_std,
+                &format!("must be <= planner.max_log_std = {}", self.max_log_std),
+            );
+        }
+        if !(0.0..1.0).contains(&self.baseline_decay) {
+            return bad("baseline_decay", self.baseline_decay, "must be in [0, 1)");
+        }
+        if self.policy_steps == 0 {
+            return bad("policy_steps", 0, "must be >= 1");
+        }
+        if self.cost_batch == 0 {
+            return bad("cost_batch", 0, "must be >= 1");
+        }
+        if !(self.prior_steps_per_unit.is_finite() && self.prior_steps_per_unit >= 0.0) {
+            return bad(
+                "prior_steps_per_unit",
+                self.prior_steps_per_unit,
+                "must be finite and >= 0 (0: 1 / goal tolerance)",
+            );
+        }
+        if !(self.max_grad_norm.is_finite() && self.max_grad_norm > 0.0) {
+            return bad("max_grad_norm", self.max_grad_norm, "must be finite and > 0");
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_bad_value_is_named() {
+        PlannerConfig::default().validate().unwrap();
+        let cases: [(&str, fn(&mut PlannerConfig)); 9] = [
+            ("planner.lr = NaN", |c| c.lr = f32::NAN),
+            ("planner.cost_lr = -1", |c| c.cost_lr = -1.0),
+            ("planner.max_grad_norm = NaN", |c| c.max_grad_norm = f32::NAN),
+            ("planner.cost_batch = 0", |c| c.cost_batch = 0),
+            ("planner.hidden = []", |c| c.hidden.clear()),
+            ("planner.policy_steps = 0", |c| c.policy_steps = 0),
+            ("planner.baseline_decay = 1", |c| c.baseline_decay = 1.0),
+            ("planner.init_log_std = inf", |c| c.init_log_std = f32::INFINITY),
+            ("planner.min_log_std = 1", |c| c.min_log_std = 1.0),
+        ];
+        for (want, set) in cases {
+            let mut c = PlannerConfig::default();
+            set(&mut c);
+            let e = c.validate().unwrap_err().to_string();
+            assert!(e.contains(want), "{want}: {e}");
         }
     }
 }

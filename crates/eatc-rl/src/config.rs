@@ -24,6 +24,11 @@ fn check(
     }
 }
 
+/// The largest replay capacity a config may ask for: 1e8 transitions, 100×
+/// the paper's 1e6. Larger values are typos (an extra `000`) that would abort
+/// the process on allocation instead of being reported.
+pub const MAX_BUFFER_CAPACITY: usize = 100_000_000;
+
 fn check_hidden(hidden: &[usize], field: &'static str) -> Result<(), RlError> {
     check(
         hidden.iter().all(|&h| h > 0),
@@ -57,6 +62,12 @@ fn check_common(
     check(tau > 0.0 && tau <= 1.0, "tau", tau, "must be in (0, 1]")?;
     check(batch > 0, "batch_size", batch, "must be > 0")?;
     check(capacity > 0, "buffer_capacity", capacity, "must be > 0")?;
+    check(
+        capacity <= MAX_BUFFER_CAPACITY,
+        "buffer_capacity",
+        capacity,
+        "must be <= 100000000 (1e8 transitions; the paper uses 1e6)",
+    )?;
     check(utd > 0, "updates_per_step", utd, "must be > 0")?;
     check(
         target_interval > 0,
@@ -504,5 +515,22 @@ mod tests {
         let e = bad.validate().unwrap_err().to_string();
         assert!(e.contains("gamma") && e.contains("1.5"), "{e}");
         assert!(serde_json::from_str::<SacConfig>(r#"{"lrr": 1}"#).is_err());
+    }
+
+    #[test]
+    fn a_replay_capacity_that_cannot_be_allocated_is_an_error() {
+        let huge = 1_000_000_000_000;
+        let c = SacConfig {
+            buffer_capacity: huge,
+            ..SacConfig::default()
+        };
+        let d = DiscreteSacConfig {
+            buffer_capacity: huge,
+            ..DiscreteSacConfig::default()
+        };
+        for e in [c.validate().unwrap_err(), d.validate().unwrap_err()] {
+            let e = e.to_string();
+            assert!(e.contains("buffer_capacity") && e.contains("1000000000000"), "{e}");
+        }
     }
 }

@@ -7,8 +7,17 @@
 //! (≈ 100 µs measured on this project's VMs, about 10% of a Pendulum-sized
 //! update), and `install` hands the update to the pool and back. Here the
 //! caller runs the first closure itself, the helper runs the second, and the
-//! helper spins for a short while after each task before it parks, so the
+//! helper waits for a short while after each task before it parks, so the
 //! next phase starts within microseconds.
+//!
+//! On a shared machine the helper may not be running when a task is posted
+//! (its core is busy with another process). The caller therefore never
+//! waits for a task the helper has not *started*: when it has finished its
+//! own closure and the helper has not claimed the second one, it takes the
+//! second one back and runs it itself, so two lanes are never much slower
+//! than one. Waiting threads yield their core (`yield_now`) between short
+//! spins rather than burn it, and the helper parks after
+//! [`SPIN`] without work.
 //!
 //! A nested `join` (from inside a task, on either thread) runs its two
 //! closures one after the other: the update's phases are two-way by design.
@@ -25,15 +34,21 @@ use std::time::{Duration, Instant};
 const IDLE: u8 = 0;
 /// A caller claimed the lane and is writing its task.
 const CLAIMED: u8 = 1;
-/// A task is ready for the helper.
+/// A task is ready for the helper (or for the caller to take back).
 const POSTED: u8 = 2;
+/// The helper claimed the task and is running it.
+const RUNNING: u8 = 5;
 /// The helper finished the task.
 const DONE: u8 = 3;
 /// The helper must exit.
 const EXIT: u8 = 4;
 
-/// How long the helper spins for the next task before it parks.
+/// How long the helper waits for the next task before it parks. It spins
+/// [`SPIN_BURST`] iterations at a time and yields its core in between, so
+/// a waiting helper takes little from other runnable threads.
 const SPIN: Duration = Duration::from_micros(300);
+/// `spin_loop` hints between two yields of a waiting thread.
+const SPIN_BURST: u32 = 64;
 
 /// A task with its lifetime erased; see [`Lanes::join`] for why that is sound.
 struct TaskPtr(*mut (dyn FnMut() + Send + 'static));
@@ -45,6 +60,9 @@ unsafe impl Send for TaskPtr {}
 struct Shared {
     state: AtomicU8,
     task: UnsafeCell<Option<TaskPtr>>,
+    /// Tests: the helper claims nothing, as if it were never scheduled.
+    #[cfg(test)]
+    paused: std::sync::atomic::AtomicBool,
 }
 
 // SAFETY: `task` is written only by the thread that moved `state` from
@@ -71,6 +89,8 @@ impl Lanes {
         let shared = Arc::new(Shared {
             state: AtomicU8::new(IDLE),
             task: UnsafeCell::new(None),
+            #[cfg(test)]
+            paused: std::sync::atomic::AtomicBool::new(false),
         });
         let s = Arc::clone(&shared);
         let handle = thread::Builder::new()
@@ -121,13 +141,26 @@ impl Lanes {
         s.state.store(POSTED, Ordering::Release);
         self.helper.unpark();
         let ra = panic::catch_unwind(AssertUnwindSafe(a));
-        let mut spins = 0u32;
-        while s.state.load(Ordering::Acquire) != DONE {
-            spins = spins.saturating_add(1);
-            if spins < 1 << 14 {
-                std::hint::spin_loop();
-            } else {
-                thread::yield_now();
+        // The helper has not started `b`: take it back and run it here
+        // rather than wait for a thread that may not even be scheduled.
+        if s.state
+            .compare_exchange(POSTED, CLAIMED, Ordering::Acquire, Ordering::Relaxed)
+            .is_ok()
+        {
+            // SAFETY: this thread holds the `CLAIMED` state again, and the
+            // helper only reads the slot after moving `POSTED` to `RUNNING`.
+            unsafe { *s.task.get() = None };
+            task();
+        } else {
+            let mut spins = 0u32;
+            while s.state.load(Ordering::Acquire) != DONE {
+                spins += 1;
+                if spins < SPIN_BURST {
+                    std::hint::spin_loop();
+                } else {
+                    spins = 0;
+                    thread::yield_now();
+                }
             }
         }
         s.state.store(IDLE, Ordering::Release);
@@ -154,27 +187,39 @@ impl Drop for Lanes {
 fn helper_loop(s: &Shared) {
     loop {
         let mut since = Instant::now();
-        let state = loop {
+        loop {
             let st = s.state.load(Ordering::Acquire);
-            if st == POSTED || st == EXIT {
-                break st;
+            if st == EXIT {
+                return;
+            }
+            #[cfg(test)]
+            if s.paused.load(Ordering::Relaxed) {
+                thread::yield_now();
+                continue;
+            }
+            // claim a posted task (the caller may take it back first)
+            if st == POSTED
+                && s.state
+                    .compare_exchange(POSTED, RUNNING, Ordering::Acquire, Ordering::Relaxed)
+                    .is_ok()
+            {
+                break;
             }
             if since.elapsed() < SPIN {
-                for _ in 0..64 {
+                for _ in 0..SPIN_BURST {
                     std::hint::spin_loop();
                 }
+                thread::yield_now();
             } else {
                 // `unpark` after `POSTED` wakes this (or makes it return
                 // at once), so no task is missed.
                 thread::park();
                 since = Instant::now();
             }
-        };
-        if state == EXIT {
-            return;
         }
-        // SAFETY: `POSTED` was seen with acquire ordering, so the poster's
-        // write of `task` is visible and the poster waits for `DONE`.
+        // SAFETY: `POSTED` → `RUNNING` was won with acquire ordering, so the
+        // poster's write of `task` is visible, and the poster waits for
+        // `DONE` (it can no longer take the task back).
         let task = unsafe { (*s.task.get()).take() };
         if let Some(TaskPtr(f)) = task {
             // SAFETY: the poster keeps the closure alive until `DONE`; the
@@ -202,26 +247,64 @@ mod tests {
                 },
                 || {
                     hi.iter_mut().for_each(|x| *x += 2 * round);
-                    thread::current().name().map(str::to_owned)
+                    round
                 },
             );
-            assert_eq!(a, 500);
-            assert_eq!(b.as_deref(), Some("eatc-rl-lane"), "b ran on the helper");
+            assert_eq!((a, b), (500, round));
         }
         let s: u64 = (0..2000).sum();
         assert!(xs[..500].iter().all(|&x| x == s));
         assert!(xs[500..].iter().all(|&x| x == 2 * s));
     }
 
+    /// The helper runs the second closure when it is free to (the first
+    /// one takes long enough for it to claim the task).
+    #[test]
+    fn the_helper_runs_the_second_closure() {
+        let lanes = Lanes::new().unwrap();
+        let (_, name) = lanes.join(
+            || thread::sleep(Duration::from_millis(20)),
+            || thread::current().name().map(str::to_owned),
+        );
+        assert_eq!(name.as_deref(), Some("eatc-rl-lane"));
+    }
+
+    /// A helper that is not scheduled (another process has its core) never
+    /// makes the caller wait: the caller takes the task back. Before that
+    /// fix these joins never returned.
+    #[test]
+    fn an_unscheduled_helper_does_not_stall_the_caller() {
+        let (tx, rx) = std::sync::mpsc::channel();
+        thread::spawn(move || {
+            let lanes = Lanes::new().unwrap();
+            lanes.shared.paused.store(true, Ordering::Relaxed);
+            let me = thread::current().id();
+            let mut on_caller = 0;
+            for i in 0..100 {
+                let (a, (b, id)) = lanes.join(|| i, || (2 * i, thread::current().id()));
+                assert_eq!((a, b), (i, 2 * i));
+                on_caller += usize::from(id == me);
+            }
+            lanes.shared.paused.store(false, Ordering::Relaxed);
+            let _ = tx.send(on_caller);
+        });
+        let on_caller = rx
+            .recv_timeout(Duration::from_secs(20))
+            .expect("join waited for a helper that never ran");
+        assert_eq!(on_caller, 100);
+    }
+
     #[test]
     fn nested_joins_run_in_sequence() {
         let lanes = Lanes::new().unwrap();
         let ((a, b), (c, d)) = lanes.join(
-            || lanes.join(|| 1, || 2),
-            || lanes.join(|| 3, || thread::current().name().map(str::to_owned)),
+            || {
+                thread::sleep(Duration::from_millis(20));
+                lanes.join(|| 1, || 2)
+            },
+            || lanes.join(|| 3, || 4),
         );
-        assert_eq!((a, b, c), (1, 2, 3));
-        assert_eq!(d.as_deref(), Some("eatc-rl-lane"));
+        assert_eq!((a, b, c, d), (1, 2, 3, 4));
     }
 
     #[test]

@@ -190,21 +190,38 @@ impl RunConfig {
         self.discrete_sac.threads = threads;
     }
 
-    /// Check the cross-component invariants; component configs check
-    /// themselves when their component is built.
+    /// Check every section before anything is built or written: the
+    /// trainer, every learner, every simulator and every method's config
+    /// (not only those the run uses, so a typo in an unused section is found
+    /// too); the error names the section, key and value.
     pub fn validate(&self) -> Result<()> {
         if let Err(e) = self.trainer.validate() {
             bail!("{e}");
         }
-        for check in [
-            self.alp_gmm.validate(),
-            self.ecological.validate(),
-            self.poet.validate(),
-            self.hrl.validate(),
-            self.vds.validate(),
-        ] {
+        let sections: [(&str, Result<(), String>); 12] = [
+            ("sac", self.sac.validate().map_err(|e| e.to_string())),
+            (
+                "discrete_sac",
+                self.discrete_sac.validate().map_err(|e| e.to_string()),
+            ),
+            ("planner", self.planner.validate().map_err(|e| e.to_string())),
+            ("envgen.a2c", self.envgen.a2c.validate().map_err(|e| e.to_string())),
+            ("gridworld", self.gridworld.validate().map_err(|e| e.to_string())),
+            ("pusher", self.pusher.validate().map_err(|e| e.to_string())),
+            ("arm", self.arm.validate().map_err(|e| e.to_string())),
+            ("alp_gmm", self.alp_gmm.validate()),
+            ("ecological", self.ecological.validate()),
+            ("poet", self.poet.validate()),
+            ("hrl", self.hrl.validate()),
+            ("vds", self.vds.validate()),
+        ];
+        for (section, check) in sections {
             if let Err(e) = check {
-                bail!("{e}");
+                // most component messages name the field without its section
+                if e.contains(&format!("{section}.")) {
+                    bail!("{e}");
+                }
+                bail!("[{section}]: {e}");
             }
         }
         if self.run.threads == 0 {

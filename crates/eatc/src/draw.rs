@@ -109,7 +109,7 @@ fn draw_on<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, scene: &Scene, f: 
 where
     DB::ErrorType: 'static,
 {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing failed: {e:?}");
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing failed: {e}");
     area.fill(&WHITE).map_err(err)?;
     for shape in &scene.shapes {
         match shape {
@@ -178,10 +178,17 @@ where
     Ok(())
 }
 
+/// The widest image `eatc render` draws (a 900-pixel default; 8192 pixels
+/// is already a 200+ MB bitmap for a tall scene).
+pub const MAX_WIDTH: u32 = 8192;
+
 /// Write `scene` to `path` as PNG or SVG (by extension), `width` pixels wide.
 pub fn save(scene: &Scene, path: &Path, width: u32) -> Result<()> {
     if width < 100 {
         bail!("image width {width} is too small (minimum 100 pixels)");
+    }
+    if width > MAX_WIDTH {
+        bail!("image width {width} is too large (maximum {MAX_WIDTH} pixels)");
     }
     ensure_font();
     let (f, w, h) = Frame::new(scene, width);
@@ -191,14 +198,14 @@ pub fn save(scene: &Scene, path: &Path, width: u32) -> Result<()> {
             let area = BitMapBackend::new(path, (w, h)).into_drawing_area();
             draw_on(&area, scene, f).with_context(ctx)?;
             area.present()
-                .map_err(|e| anyhow!("{e:?}"))
+                .map_err(|e| anyhow!("{e}"))
                 .with_context(ctx)?;
         }
         Format::Svg => {
             let area = SVGBackend::new(path, (w, h)).into_drawing_area();
             draw_on(&area, scene, f).with_context(ctx)?;
             area.present()
-                .map_err(|e| anyhow!("{e:?}"))
+                .map_err(|e| anyhow!("{e}"))
                 .with_context(ctx)?;
         }
     }

@@ -13,11 +13,12 @@ mod draw;
 mod overrides;
 mod play;
 mod registry;
+mod resume;
 mod run_dir;
 mod train;
 mod wiring;
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use eatc_core::{rng_from_seed, Overlay};
 use registry::{EnvName, LoadedEnv, SplitArg};
@@ -246,9 +247,7 @@ fn required_env(args: &EnvArgs) -> Result<EnvName> {
 
 fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
     let dir = run_dir::RunDir::open(run)?;
-    let text = std::fs::read_to_string(dir.file("config.toml"))?;
-    let cfg: config::RunConfig = toml::from_str(&text)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.file("config.toml").display()))?;
+    let cfg = resume::read_config(&dir)?;
     let ck = dir
         .checkpoint()
         .ok_or_else(|| anyhow::anyhow!("{} has no complete checkpoint", run.display()))?;
@@ -343,6 +342,13 @@ fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
 
 fn render(args: &RenderArgs) -> Result<()> {
     draw::Format::of(&args.out)?;
+    if args.width > draw::MAX_WIDTH {
+        bail!(
+            "--width {}: at most {} pixels",
+            args.width,
+            draw::MAX_WIDTH
+        );
+    }
     if let Some(run) = &args.run {
         return render_run(args, run);
     }
@@ -393,12 +399,30 @@ fn git_revision() -> &'static str {
 
 fn train_cmd(args: &TrainArgs) -> Result<()> {
     let (cfg, dir, resume) = if let Some(path) = &args.resume {
-        let dir = run_dir::RunDir::open(path)?;
-        let text = std::fs::read_to_string(dir.file("config.toml"))?;
-        let mut cfg: config::RunConfig = toml::from_str(&text)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", dir.file("config.toml").display()))?;
+        let dir = run_dir::RunDir::open_locked(path)?;
+        let mut cfg = resume::read_config(&dir)?;
         if let Some(t) = args.threads {
             cfg.set_threads(t);
+        }
+        cfg.validate()
+            .with_context(|| format!("{}", dir.file("config.toml").display()))?;
+        let ck = dir.checkpoint().ok_or_else(|| {
+            anyhow::anyhow!(
+                "{} has no complete checkpoint to resume from",
+                dir.path().display()
+            )
+        })?;
+        resume::check_config(&ck, &cfg, &dir.file("config.toml"))?;
+        let ls = resume::loop_state(&ck)?;
+        if let Some(steps) = resume::finished(&dir, &ls, &cfg) {
+            println!(
+                "{} is finished ({steps} env steps of trainer.total_env_steps = {}); nothing to do. \
+                 To train longer, raise trainer.total_env_steps in {} and resume again.",
+                dir.path().display(),
+                cfg.trainer.total_env_steps,
+                dir.file("config.toml").display()
+            );
+            return Ok(());
         }
         (cfg, dir, true)
     } else {
@@ -431,8 +455,10 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
                 .join(cfg.trainer.method.name())
                 .join(format!("seed-{}", cfg.run.seed))
         });
+        // checked and locked now; cleared and written only when the run
+        // starts (`train::run`), after every component was built
         let dir = run_dir::RunDir::create(&out, args.force)?;
-        dir.write_atomic("config.toml", &toml::to_string(&cfg)?)?;
+        dir.stage("config.toml", toml::to_string(&cfg)?)?;
         let meta = serde_json::json!({
             "eatc_version": env!("CARGO_PKG_VERSION"),
             "git_revision": git_revision(),
@@ -443,10 +469,11 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
             "threads": cfg.run.threads,
             "command": std::env::args().collect::<Vec<_>>(),
         });
-        dir.write_atomic("meta.json", &serde_json::to_string_pretty(&meta)?)?;
+        dir.stage("meta.json", serde_json::to_string_pretty(&meta)?)?;
         (cfg, dir, false)
     };
-    cfg.validate()?;
+    dir.set_config_snapshot(toml::to_string(&cfg)?);
+    install_stop_handler()?;
     let job = wiring::Job::Train {
         dir: &dir,
         resume,
@@ -469,12 +496,37 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
+/// SIGINT (Ctrl-C) and SIGTERM ask the training loop to save a checkpoint
+/// at its next safe point and stop (exit code 130); a second one ends the
+/// process at once (exit code 130, no checkpoint).
+fn install_stop_handler() -> Result<()> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let flag = train::stop_flag();
+    for sig in [SIGINT, SIGTERM] {
+        // the conditional shutdown is registered first: it fires only when
+        // the flag is already set, i.e. on the second signal
+        signal_hook::flag::register_conditional_shutdown(sig, 130, std::sync::Arc::clone(flag))
+            .context("installing the signal handler")?;
+        signal_hook::flag::register(sig, std::sync::Arc::clone(flag))
+            .context("installing the signal handler")?;
+    }
+    Ok(())
+}
+
 fn eval_cmd(args: &EvalArgs) -> Result<()> {
     let dir = run_dir::RunDir::open(&args.run)?;
-    let text = std::fs::read_to_string(dir.file("config.toml"))?;
-    let mut cfg: config::RunConfig = toml::from_str(&text)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.file("config.toml").display()))?;
+    let mut cfg = resume::read_config(&dir)?;
     let tasks = args.episodes.unwrap_or(cfg.trainer.eval_tasks);
+    if tasks == 0 {
+        bail!(
+            "{}: 0 evaluation tasks (at least 1 per split)",
+            if args.episodes.is_some() {
+                "--episodes 0".to_string()
+            } else {
+                format!("{}: trainer.eval_tasks = 0", dir.file("config.toml").display())
+            }
+        );
+    }
     if let Some(depth) = args.depth {
         if !cfg.trainer.method.uses_planner() {
             anyhow::bail!(
@@ -498,17 +550,29 @@ fn eval_cmd(args: &EvalArgs) -> Result<()> {
 }
 
 fn arm_cmd(cmd: &ArmCommand) -> Result<()> {
-    let text = match cmd {
+    match cmd {
         ArmCommand::Fk { urdf, tip, joints } => {
             let q = eatc_arm::cli::parse_joints(joints)?;
-            eatc_arm::cli::fk_json(urdf, tip.as_deref(), &q)?
+            println!("{}", eatc_arm::cli::fk_json(urdf, tip.as_deref(), &q)?);
         }
         ArmCommand::Ik { urdf, tip, target } => {
             let t = eatc_arm::cli::parse_target(target)?;
-            eatc_arm::cli::ik_json(urdf, tip.as_deref(), t)?
+            let text = eatc_arm::cli::ik_json(urdf, tip.as_deref(), t)?;
+            println!("{text}");
+            // an answer that misses the target is printed (it says how close
+            // IK got) but is a failure
+            let v: serde_json::Value = serde_json::from_str(&text)?;
+            if v["converged"] != serde_json::Value::Bool(true) {
+                bail!(
+                    "IK did not reach the target {t:?}: the closest tip position found, {}, is {} m \
+                     away after {} attempts; the target may be out of the arm's reach",
+                    v["position"],
+                    v["residual"],
+                    v["attempts"]
+                );
+            }
         }
-    };
-    println!("{text}");
+    }
     Ok(())
 }
 
@@ -531,6 +595,10 @@ fn main() -> std::process::ExitCode {
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) if e.is::<train::Interrupted>() => {
+            eprintln!("{e}");
+            std::process::ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE

@@ -331,3 +331,70 @@ mod tests {
         assert!(format!("{e:#}").contains("unknown config key `sack.target`"));
     }
 }
+
+/// Random `--set` arguments and TOML files against the real run config: an
+/// error naming the key, never a panic.
+#[cfg(test)]
+mod fuzz {
+    use super::*;
+    use crate::config::{Preset, RunConfig};
+    use proptest::prelude::*;
+
+    /// Keys of the real config, a few bad ones, and nested paths.
+    fn key() -> impl Strategy<Value = String> {
+        prop_oneof![
+            Just("sac.hidden".to_string()),
+            Just("discrete_sac.buffer_capacity".to_string()),
+            Just("planner.lr".to_string()),
+            Just("trainer.method".to_string()),
+            Just("trainer.depth".to_string()),
+            Just("run".to_string()),
+            Just("sac.hidden.x".to_string()),
+            Just("".to_string()),
+            Just(".".to_string()),
+            "[a-z_.]{0,20}",
+        ]
+    }
+
+    fn value() -> impl Strategy<Value = String> {
+        prop_oneof![
+            Just("[]".to_string()),
+            Just("nan".to_string()),
+            Just("1e400".to_string()),
+            Just("-1".to_string()),
+            Just("{a = 1}".to_string()),
+            Just("\"x".to_string()),
+            Just("[1, [2]]".to_string()),
+            any::<String>(),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+
+        #[test]
+        fn any_set_is_an_error_or_a_config(sets in proptest::collection::vec((key(), value()), 1..4)) {
+            let base = RunConfig::preset(Preset::Smoke);
+            let sets: Vec<String> = sets.into_iter().map(|(k, v)| format!("{k}={v}")).collect();
+            if let Ok(cfg) = resolve(&base, None, &sets) {
+                let _ = cfg.validate();
+            }
+        }
+
+        #[test]
+        fn any_config_file_is_an_error_or_a_config(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
+            let dir = std::env::temp_dir().join(format!("eatc-fuzz-cfg-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            let f = dir.join("c.toml");
+            // half random bytes, half random text under a real section
+            let mut text = b"[planner]\n".to_vec();
+            text.extend(&bytes);
+            for content in [&bytes, &text] {
+                std::fs::write(&f, content).unwrap();
+                if let Ok(cfg) = resolve(&RunConfig::preset(Preset::Smoke), Some(&f), &[]) {
+                    let _ = cfg.validate();
+                }
+            }
+        }
+    }
+}

@@ -8,7 +8,39 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
+
+/// Set (by the SIGINT/SIGTERM handler in `main`) to ask the loop to save a
+/// checkpoint at the next safe point and stop.
+pub fn stop_flag() -> &'static Arc<AtomicBool> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| Arc::new(AtomicBool::new(false)))
+}
+
+/// The run stopped early on request (Ctrl-C, SIGTERM) after saving a
+/// checkpoint; `main` exits with code 130.
+#[derive(Debug)]
+pub struct Interrupted {
+    /// Environment steps in the saved checkpoint.
+    pub env_steps: u64,
+    /// The run folder.
+    pub dir: std::path::PathBuf,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "interrupted: checkpoint saved at {} env steps; continue with `eatc train --resume {}`",
+            self.env_steps,
+            self.dir.display()
+        )
+    }
+}
+
+impl std::error::Error for Interrupted {}
 
 /// Loop bookkeeping saved with every checkpoint.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
@@ -21,10 +53,18 @@ pub struct LoopState {
     pub wall_time: f64,
     /// Evaluation rows written.
     pub rows: u64,
+    /// Environment steps at this checkpoint (0 in checkpoints written
+    /// before this field existed).
+    #[serde(default)]
+    pub env_steps: u64,
+    /// The run had spent its step budget when this checkpoint was written
+    /// (its final row and `summary.json` are written).
+    #[serde(default)]
+    pub finished: bool,
 }
 
 /// The last evaluation, for the summary.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Summary {
     /// Environment steps trained.
     pub env_steps: u64,
@@ -177,6 +217,18 @@ pub fn run<S: Strategy + ?Sized>(
     quiet: bool,
 ) -> Result<Summary> {
     let cfg = tr.config().clone();
+    if ls.rows > 0 && tr.done() {
+        // a finished run resumed (`main` says so before building anything;
+        // this guards older checkpoints): nothing is evaluated or written
+        let path = dir.file("summary.json");
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("the run is finished but {} is unreadable", path.display()))?;
+        return serde_json::from_str(&text)
+            .map_err(|e| anyhow!("the run is finished but {} is corrupt: {e}", path.display()));
+    }
+    // a fresh run's folder is cleared and written only now that every
+    // component was built from the config
+    dir.commit()?;
     let t0 = Instant::now();
     let pb = if quiet {
         ProgressBar::hidden()
@@ -219,14 +271,28 @@ pub fn run<S: Strategy + ?Sized>(
                 "evaluation"
             );
         }
-        if tr.env_steps() >= ls.next_checkpoint || tr.done() {
-            ls.next_checkpoint = (tr.env_steps() / cfg.checkpoint_every + 1) * cfg.checkpoint_every;
+        let stop = stop_flag().load(Ordering::SeqCst);
+        if tr.env_steps() >= ls.next_checkpoint || tr.done() || stop {
+            if tr.env_steps() >= ls.next_checkpoint || tr.done() {
+                ls.next_checkpoint =
+                    (tr.env_steps() / cfg.checkpoint_every + 1) * cfg.checkpoint_every;
+            }
             let mut saved = ls;
             saved.wall_time = wall;
+            saved.env_steps = tr.env_steps();
+            saved.finished = tr.done();
             save_checkpoint(dir, tr, &saved)?;
         }
         if tr.done() {
             break;
+        }
+        if stop {
+            pb.finish_and_clear();
+            return Err(Interrupted {
+                env_steps: tr.env_steps(),
+                dir: dir.path().to_path_buf(),
+            }
+            .into());
         }
         tr.train_task()
             .map_err(|e| anyhow!("training failed at env step {}: {e}", tr.env_steps()))?;

@@ -409,6 +409,14 @@ fn a_truncated_checkpoint_is_a_clear_error_and_keeps_the_results() {
     };
     let bytes = std::fs::read(&f).unwrap();
     std::fs::write(&f, &bytes[..bytes.len() / 3]).unwrap();
+    // a finished run is not resumed at all: give it more steps to train
+    let cfg = dir.join("config.toml");
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    std::fs::write(
+        &cfg,
+        text.replace("total_env_steps = 400", "total_env_steps = 800"),
+    )
+    .unwrap();
     let out = eatc()
         .args(["train", "--quiet", "--resume", &dir.display().to_string()])
         .output()

@@ -202,6 +202,9 @@ impl TrainerConfig {
         if self.planner_data_capacity == 0 {
             return Err("trainer.planner_data_capacity = 0 (at least 1)".into());
         }
+        if self.eval_tasks == 0 {
+            return Err("trainer.eval_tasks = 0 (at least 1 task per split)".into());
+        }
         Ok(())
     }
 }
