@@ -73,12 +73,16 @@ const LOCK: &str = ".eatc.lock";
 /// Whether another process holds the run folder's lock (tried without
 /// waiting, and released at once).
 pub fn is_locked(dir: &Path) -> bool {
-    let Ok(f) = OpenOptions::new().read(true).write(true).open(dir.join(LOCK)) else {
+    let Ok(f) = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(dir.join(LOCK))
+    else {
         return false;
     };
-    match fs4::fs_std::FileExt::try_lock(&f) {
+    match fs4::FileExt::try_lock(&f) {
         Ok(()) => {
-            let _ = fs4::fs_std::FileExt::unlock(&f);
+            let _ = fs4::FileExt::unlock(&f);
             false
         }
         Err(fs4::TryLockError::WouldBlock) => true,
@@ -535,7 +539,10 @@ pub fn execute(
                     Outcome::Busy { pid } => format!(
                         "[{k}/{todo}] busy {}: in use by {} (its .eatc.lock); skipped",
                         run.label(),
-                        pid.map_or_else(|| "another process".to_string(), |p| format!("process {p}"))
+                        pid.map_or_else(
+                            || "another process".to_string(),
+                            |p| format!("process {p}")
+                        )
                     ),
                     Outcome::NotImplemented if !skip => format!(
                         "[{k}/{todo}] n/a  {}: method `{}` is not implemented by this eatc build \
@@ -811,7 +818,7 @@ mod tests {
             .truncate(true)
             .open(busy.join(LOCK))
             .unwrap();
-        fs4::fs_std::FileExt::try_lock(&lock).unwrap();
+        fs4::FileExt::try_lock(&lock).unwrap();
         fs::write(busy.join(LOCK), "4242\n").unwrap();
         // a lock held in this process still blocks another open of the file
         assert_eq!(run_state(&busy), RunState::Busy);
@@ -822,7 +829,7 @@ mod tests {
         assert_eq!(fake.calls.load(Ordering::SeqCst), runs.len() - 1);
         assert!(summary_text(&sweep, &res).contains("1 skipped as in use"));
         // released: the next sweep runs it
-        fs4::fs_std::FileExt::unlock(&lock).unwrap();
+        fs4::FileExt::unlock(&lock).unwrap();
         drop(lock);
         assert_eq!(run_state(&busy), RunState::Stale);
     }
@@ -837,8 +844,14 @@ mod tests {
         record_spec(&dir, &a).unwrap();
         record_spec(&dir, &b).unwrap();
         record_spec(&dir, &b).unwrap();
-        assert_eq!(fs::read_to_string(dir.join("sweep.toml")).unwrap(), a.source);
-        assert_eq!(fs::read_to_string(dir.join("sweep-2.toml")).unwrap(), b.source);
+        assert_eq!(
+            fs::read_to_string(dir.join("sweep.toml")).unwrap(),
+            a.source
+        );
+        assert_eq!(
+            fs::read_to_string(dir.join("sweep-2.toml")).unwrap(),
+            b.source
+        );
         assert!(!dir.join("sweep-3.toml").exists());
     }
 

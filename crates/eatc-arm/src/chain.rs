@@ -321,7 +321,8 @@ impl Chain {
                     .join(", "),
             })?,
             None => {
-                let leaves: Vec<usize> = (0..robot.links.len()).filter(|&i| !has_child[i]).collect();
+                let leaves: Vec<usize> =
+                    (0..robot.links.len()).filter(|&i| !has_child[i]).collect();
                 match leaves.as_slice() {
                     [i] => *i,
                     [] => {

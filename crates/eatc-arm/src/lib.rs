@@ -46,8 +46,7 @@ mod render;
 mod rrt;
 
 pub use chain::{
-    xml_depth,
-    Chain, ChainJoint, JointKind, JointLimits, LinkGeometry, MeshPolicy, ShapeSpec,
+    xml_depth, Chain, ChainJoint, JointKind, JointLimits, LinkGeometry, MeshPolicy, ShapeSpec,
     DEFAULT_VELOCITY_LIMIT, MAX_XML_DEPTH,
 };
 pub use collision::{CollisionChecker, CollisionPair, CollisionReport, Obstacle};

@@ -197,12 +197,18 @@ fn a_branched_or_disconnected_urdf_needs_a_named_tip() {
         joint("j1", "base", "hand"),
         joint("jo", "o1", "o2")
     );
-    for (urdf, tips) in [(&branched, ["hand", "camera"]), (&disconnected, ["hand", "o2"])] {
+    for (urdf, tips) in [
+        (&branched, ["hand", "camera"]),
+        (&disconnected, ["hand", "o2"]),
+    ] {
         let e = load(urdf, None).unwrap_err();
         assert!(matches!(e, ArmError::AmbiguousTip { count: 2, .. }), "{e}");
         let msg = e.to_string();
         for t in tips {
-            assert!(msg.contains(&format!("`{t}`")) && msg.contains("--tip"), "{msg}");
+            assert!(
+                msg.contains(&format!("`{t}`")) && msg.contains("--tip"),
+                "{msg}"
+            );
         }
         // naming the tip chooses the chain
         let c = load(urdf, Some("hand")).unwrap();
@@ -220,7 +226,10 @@ fn deeply_nested_xml_is_an_error_not_a_stack_overflow() {
     );
     let e = load(&deep, None).unwrap_err();
     assert!(e.to_string().contains("nested"), "{e}");
-    assert_eq!(eatc_arm::xml_depth("<a><b/><c x='>'><d></d></c><!-- <e> --></a>"), 3);
+    assert_eq!(
+        eatc_arm::xml_depth("<a><b/><c x='>'><d></d></c><!-- <e> --></a>"),
+        3
+    );
 }
 
 #[test]

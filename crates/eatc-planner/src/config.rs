@@ -118,7 +118,11 @@ impl PlannerConfig {
             );
         }
         if !(self.max_grad_norm.is_finite() && self.max_grad_norm > 0.0) {
-            return bad("max_grad_norm", self.max_grad_norm, "must be finite and > 0");
+            return bad(
+                "max_grad_norm",
+                self.max_grad_norm,
+                "must be finite and > 0",
+            );
         }
         Ok(())
     }
@@ -131,15 +135,20 @@ mod tests {
     #[test]
     fn every_bad_value_is_named() {
         PlannerConfig::default().validate().unwrap();
-        let cases: [(&str, fn(&mut PlannerConfig)); 9] = [
+        type Case = (&'static str, fn(&mut PlannerConfig));
+        let cases: [Case; 9] = [
             ("planner.lr = NaN", |c| c.lr = f32::NAN),
             ("planner.cost_lr = -1", |c| c.cost_lr = -1.0),
-            ("planner.max_grad_norm = NaN", |c| c.max_grad_norm = f32::NAN),
+            ("planner.max_grad_norm = NaN", |c| {
+                c.max_grad_norm = f32::NAN
+            }),
             ("planner.cost_batch = 0", |c| c.cost_batch = 0),
             ("planner.hidden = []", |c| c.hidden.clear()),
             ("planner.policy_steps = 0", |c| c.policy_steps = 0),
             ("planner.baseline_decay = 1", |c| c.baseline_decay = 1.0),
-            ("planner.init_log_std = inf", |c| c.init_log_std = f32::INFINITY),
+            ("planner.init_log_std = inf", |c| {
+                c.init_log_std = f32::INFINITY
+            }),
             ("planner.min_log_std = 1", |c| c.min_log_std = 1.0),
         ];
         for (want, set) in cases {

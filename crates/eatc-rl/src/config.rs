@@ -530,7 +530,10 @@ mod tests {
         };
         for e in [c.validate().unwrap_err(), d.validate().unwrap_err()] {
             let e = e.to_string();
-            assert!(e.contains("buffer_capacity") && e.contains("1000000000000"), "{e}");
+            assert!(
+                e.contains("buffer_capacity") && e.contains("1000000000000"),
+                "{e}"
+            );
         }
     }
 }

@@ -6,10 +6,11 @@ use eatc_rl::{ReplaySave, Sac, SacConfig};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
+type Files = (PathBuf, Vec<(PathBuf, Vec<u8>)>);
+
 /// A small SAC checkpoint (with its replay buffer) saved once per process.
-fn checkpoint() -> &'static (PathBuf, Vec<(PathBuf, Vec<u8>)>) {
-    static CK: std::sync::OnceLock<(PathBuf, Vec<(PathBuf, Vec<u8>)>)> =
-        std::sync::OnceLock::new();
+fn checkpoint() -> &'static Files {
+    static CK: std::sync::OnceLock<Files> = std::sync::OnceLock::new();
     CK.get_or_init(|| {
         let dir = std::env::temp_dir().join(format!("eatc-rl-fuzz-ck-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);

@@ -204,9 +204,18 @@ impl RunConfig {
                 "discrete_sac",
                 self.discrete_sac.validate().map_err(|e| e.to_string()),
             ),
-            ("planner", self.planner.validate().map_err(|e| e.to_string())),
-            ("envgen.a2c", self.envgen.a2c.validate().map_err(|e| e.to_string())),
-            ("gridworld", self.gridworld.validate().map_err(|e| e.to_string())),
+            (
+                "planner",
+                self.planner.validate().map_err(|e| e.to_string()),
+            ),
+            (
+                "envgen.a2c",
+                self.envgen.a2c.validate().map_err(|e| e.to_string()),
+            ),
+            (
+                "gridworld",
+                self.gridworld.validate().map_err(|e| e.to_string()),
+            ),
             ("pusher", self.pusher.validate().map_err(|e| e.to_string())),
             ("arm", self.arm.validate().map_err(|e| e.to_string())),
             ("alp_gmm", self.alp_gmm.validate()),

@@ -343,11 +343,7 @@ fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
 fn render(args: &RenderArgs) -> Result<()> {
     draw::Format::of(&args.out)?;
     if args.width > draw::MAX_WIDTH {
-        bail!(
-            "--width {}: at most {} pixels",
-            args.width,
-            draw::MAX_WIDTH
-        );
+        bail!("--width {}: at most {} pixels", args.width, draw::MAX_WIDTH);
     }
     if let Some(run) = &args.run {
         return render_run(args, run);
@@ -523,7 +519,10 @@ fn eval_cmd(args: &EvalArgs) -> Result<()> {
             if args.episodes.is_some() {
                 "--episodes 0".to_string()
             } else {
-                format!("{}: trainer.eval_tasks = 0", dir.file("config.toml").display())
+                format!(
+                    "{}: trainer.eval_tasks = 0",
+                    dir.file("config.toml").display()
+                )
             }
         );
     }

@@ -113,7 +113,8 @@ pub fn loop_state(ck: &Path) -> Result<LoopState> {
     let p = ck.join("loop.json");
     let text = std::fs::read_to_string(&p)
         .with_context(|| format!("reading checkpoint file {}", p.display()))?;
-    serde_json::from_str(&text).map_err(|e| anyhow!("checkpoint file {} is corrupt: {e}", p.display()))
+    serde_json::from_str(&text)
+        .map_err(|e| anyhow!("checkpoint file {} is corrupt: {e}", p.display()))
 }
 
 /// The environment steps of a finished run whose budget `cfg` has not

@@ -105,7 +105,7 @@ impl RunLock {
             .truncate(false)
             .open(&path)
             .with_context(|| format!("opening the lock file {}", path.display()))?;
-        match fs4::fs_std::FileExt::try_lock(&file) {
+        match fs4::FileExt::try_lock(&file) {
             Ok(()) => {}
             Err(fs4::TryLockError::WouldBlock) => {
                 let holder = match lock_holder(root) {
@@ -136,7 +136,7 @@ impl Drop for RunLock {
     fn drop(&mut self) {
         // flock belongs to the open file description: unlock explicitly so the
         // lock ends now, whatever else holds a copy of the descriptor
-        let _ = fs4::fs_std::FileExt::unlock(&self.file);
+        let _ = fs4::FileExt::unlock(&self.file);
     }
 }
 
@@ -178,6 +178,7 @@ pub enum CkStep {
 
 impl CkStep {
     /// Every step, in order.
+    #[cfg(test)]
     pub const ALL: [CkStep; 9] = [
         CkStep::Recovered,
         CkStep::Cleaned,
@@ -269,7 +270,11 @@ impl RunDir {
                     } else {
                         format!(
                             "it holds {} that eatc did not write: {}",
-                            if foreign.len() == 1 { "an entry" } else { "entries" },
+                            if foreign.len() == 1 {
+                                "an entry"
+                            } else {
+                                "entries"
+                            },
                             list(&foreign)
                         )
                     };
@@ -324,11 +329,6 @@ impl RunDir {
         let mut d = Self::open(root)?;
         d.lock = Some(RunLock::take(root)?);
         Ok(d)
-    }
-
-    /// Whether this handle holds the folder's lock.
-    pub fn is_locked(&self) -> bool {
-        self.lock.is_some()
     }
 
     /// Queue a file for [`RunDir::commit`] (a fresh run's `config.toml`,
@@ -529,7 +529,11 @@ impl RunDir {
             if let Some(src) = newest {
                 discard_dir(root, CKPT)?;
                 fs::rename(src, &dst).with_context(|| {
-                    format!("installing checkpoint {} as {}", src.display(), dst.display())
+                    format!(
+                        "installing checkpoint {} as {}",
+                        src.display(),
+                        dst.display()
+                    )
                 })?;
                 sync_dir(root);
             }
@@ -692,7 +696,10 @@ mod tests {
         let d = RunDir::create(&q, true).unwrap();
         d.stage("config.toml", "x = 2\n".into()).unwrap();
         drop(d);
-        assert_eq!(fs::read_to_string(q.join("config.toml")).unwrap(), "x = 1\n");
+        assert_eq!(
+            fs::read_to_string(q.join("config.toml")).unwrap(),
+            "x = 1\n"
+        );
         assert!(q.join("metrics.jsonl").exists());
         // and an existing empty folder stays usable without --force
         let r = tmp("never-empty");
@@ -758,7 +765,10 @@ mod tests {
             .unwrap();
         let c = d.checkpoint().unwrap();
         assert_eq!(fs::read_to_string(c.join("a")).unwrap(), "2");
-        assert_eq!(fs::read_to_string(c.join("config.toml")).unwrap(), "x = 1\n");
+        assert_eq!(
+            fs::read_to_string(c.join("config.toml")).unwrap(),
+            "x = 1\n"
+        );
     }
 
     fn stop_at(at: CkStep) -> impl FnMut(CkStep) -> Result<()> {

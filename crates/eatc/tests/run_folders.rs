@@ -41,10 +41,19 @@ fn failed(cmd: &mut Command) -> String {
 
 fn train(env: &str, out: &Path, extra: &[&str]) -> Command {
     let mut c = eatc();
-    c.args(["train", "--env", env, "--preset", "smoke", "--threads", "1", "--quiet"])
-        .arg("--out")
-        .arg(out)
-        .args(extra);
+    c.args([
+        "train",
+        "--env",
+        env,
+        "--preset",
+        "smoke",
+        "--threads",
+        "1",
+        "--quiet",
+    ])
+    .arg("--out")
+    .arg(out)
+    .args(extra);
     c
 }
 
@@ -100,7 +109,11 @@ fn a_rejected_config_leaves_the_folder_as_it_was() {
         assert!(!dir.exists(), "{bad} left {}", dir.display());
     }
     // a finished run with --force and a bad setting: its results survive
-    ok(&mut train("gridworld-hunting", &dir, &["--set", "trainer.total_env_steps=400"]));
+    ok(&mut train(
+        "gridworld-hunting",
+        &dir,
+        &["--set", "trainer.total_env_steps=400"],
+    ));
     let before = snapshot(&dir);
     failed(&mut train(
         "gridworld-hunting",
@@ -120,8 +133,14 @@ fn a_rejected_config_leaves_the_folder_as_it_was() {
     )
     .unwrap();
     let t = failed(&mut resume(&dir));
-    assert!(t.contains("run.env") && t.contains("gridworld-salad"), "{t}");
-    assert!(t.contains("trainer.total_env_steps"), "names the safe keys: {t}");
+    assert!(
+        t.contains("run.env") && t.contains("gridworld-salad"),
+        "{t}"
+    );
+    assert!(
+        t.contains("trainer.total_env_steps"),
+        "names the safe keys: {t}"
+    );
     std::fs::write(
         dir.join("config.toml"),
         cfg.replace("total_env_steps = 400", "total_env_steps = 800"),
@@ -136,7 +155,7 @@ fn a_rejected_config_leaves_the_folder_as_it_was() {
 #[test]
 fn ctrl_c_saves_a_checkpoint_and_a_second_writer_is_refused() {
     let dir = tmp("sigint");
-    let mut child = train(
+    let child = train(
         "gridworld-salad",
         &dir,
         &["--set", "trainer.total_env_steps=100000"],
@@ -147,7 +166,10 @@ fn ctrl_c_saves_a_checkpoint_and_a_second_writer_is_refused() {
     .unwrap();
     let t0 = Instant::now();
     while !dir.join("metrics.jsonl").exists() {
-        assert!(t0.elapsed() < Duration::from_secs(120), "no metrics row appeared");
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no metrics row appeared"
+        );
         std::thread::sleep(Duration::from_millis(10));
     }
     // while it runs, nobody else may write the folder
@@ -165,10 +187,9 @@ fn ctrl_c_saves_a_checkpoint_and_a_second_writer_is_refused() {
     let t = text(&out);
     assert_eq!(out.status.code(), Some(130), "{t}");
     assert!(t.contains("interrupted: checkpoint saved"), "{t}");
-    let ls: Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("checkpoint/loop.json")).unwrap(),
-    )
-    .unwrap();
+    let ls: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("checkpoint/loop.json")).unwrap())
+            .unwrap();
     assert!(ls["env_steps"].as_u64().unwrap() > 0, "{ls}");
     assert_eq!(ls["finished"], Value::Bool(false));
     assert!(!dir.join("summary.json").exists());
