@@ -60,8 +60,8 @@ mod rrt;
 mod scripted;
 
 pub use chain::{
-    Chain, ChainJoint, JointKind, JointLimits, LinkGeometry, MeshPolicy, ShapeSpec,
-    DEFAULT_VELOCITY_LIMIT,
+    xml_depth, Chain, ChainJoint, JointKind, JointLimits, LinkGeometry, MeshPolicy, ShapeSpec,
+    DEFAULT_VELOCITY_LIMIT, MAX_XML_DEPTH,
 };
 pub use collision::{CollisionChecker, CollisionPair, CollisionReport, Obstacle};
 #[cfg(feature = "ik")]

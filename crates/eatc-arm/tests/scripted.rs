@@ -39,7 +39,10 @@ fn scripted_controller_solves_most_rrt_feasible_tasks() {
     // solvable with Cartesian velocity actions (measured: see docs/benchmarks/arm.md)
     let mut env = ArmEnv::new(cfg(TaskCheck::Rrt)).unwrap();
     let (ok, hit) = solve(&mut env, 8);
-    assert!(ok >= 6, "scripted controller solved {ok}/8 (collided {hit})");
+    assert!(
+        ok >= 6,
+        "scripted controller solved {ok}/8 (collided {hit})"
+    );
     // the look-ahead counters do not leak into the environment's lifetime counters
     assert_eq!(env.counters().successes as usize, ok);
     assert_eq!(env.counters().collisions as usize, hit);
@@ -51,7 +54,10 @@ fn suite_keeps_only_tasks_the_scripted_controller_solves() {
     let (ok, _) = solve(&mut env, 8);
     // the generation check ran the controller with another seed; it is
     // deterministic in its state, so a task it solved is solved again by most seeds
-    assert!(ok >= 7, "scripted controller solved only {ok}/8 checked tasks");
+    assert!(
+        ok >= 7,
+        "scripted controller solved only {ok}/8 checked tasks"
+    );
     let mut rrt_only = ArmEnv::new(cfg(TaskCheck::Rrt)).unwrap();
     let mut obs = vec![0.0; env.spec().observation.flat_dim()];
     let mut rng = rng_from_seed(0);

@@ -36,8 +36,8 @@
 //! ```
 
 use eatc_core::trainer::{
-    evaluate_with, flat_episode, load_json, load_part, run_subtask, save_json, save_part, Subtask,
-    subtask_budget, Counters, EvalReport, Strategy, TaskReport, TrainerConfig,
+    evaluate_with, flat_episode, load_json, load_part, run_subtask, save_json, save_part,
+    subtask_budget, Counters, EvalReport, Strategy, Subtask, TaskReport, TrainerConfig,
 };
 use eatc_core::{
     Agent, Persist, PersistError, Perturbable, Perturbation, Restore, Rng, Split, TaskRef,

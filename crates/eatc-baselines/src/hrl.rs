@@ -20,9 +20,9 @@
 //! replaced by the goal it did achieve. See `docs/baselines/hrl-vds.md`.
 
 use eatc_core::trainer::{
-    agent_input, evaluate_with, load_json, load_part, run_subtask, save_json, save_part, Storage,
-    Subtask,
-    subtask_budget, Counters, EvalEpisode, EvalReport, Strategy, TaskReport, TrainerConfig,
+    agent_input, evaluate_with, load_json, load_part, run_subtask, save_json, save_part,
+    subtask_budget, Counters, EvalEpisode, EvalReport, Storage, Strategy, Subtask, TaskReport,
+    TrainerConfig,
 };
 use eatc_core::{
     ActMode, Agent, EnvSpec, GoalEnv, Persist, PersistError, Perturbable, Restore, Rng, Split,
@@ -303,11 +303,7 @@ where
             continue;
         }
         env.phase_endpoints(p, &mut start, &mut target);
-        let phase_budget = if learn.is_none() {
-            horizon
-        } else {
-            budget
-        };
+        let phase_budget = if learn.is_none() { horizon } else { budget };
         let mut used = 0usize;
         loop {
             env.observe(&mut obs);

@@ -300,7 +300,10 @@ mod tests {
             },
         };
         let (h, r) = categorical_toy(sb3, 600);
-        assert!(h > 0.95 * max && r < -0.85, "SB3 settings: entropy {h}, r_e {r}");
+        assert!(
+            h > 0.95 * max && r < -0.85,
+            "SB3 settings: entropy {h}, r_e {r}"
+        );
     }
 
     #[test]

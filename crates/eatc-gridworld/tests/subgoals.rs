@@ -17,7 +17,11 @@ struct Replay {
 
 impl Agent for Replay {
     fn act(&mut self, _: &[f32], _: ActMode, _: &mut Rng, a: &mut [f32]) {
-        let act = self.actions.get(self.next).copied().unwrap_or(Action::Place);
+        let act = self
+            .actions
+            .get(self.next)
+            .copied()
+            .unwrap_or(Action::Place);
         self.next += 1;
         a[0] = act.index() as f32;
     }
@@ -92,7 +96,10 @@ fn a_subgoal_walked_to_without_the_phase_object_pays_nothing() {
     let (dir, goal) = side_step(&env);
     let (reached, rewards) = run(&mut env, &mut rng, vec![Action::Move(dir)], &goal);
     assert!(reached);
-    assert!(rewards.iter().any(|&r| r >= env.subgoal_reward(2)), "{rewards:?}");
+    assert!(
+        rewards.iter().any(|&r| r >= env.subgoal_reward(2)),
+        "{rewards:?}"
+    );
 
     // dropping the lettuce on the floor first: standing on the cell is not enough
     let (mut env, mut rng) = carrying_lettuce();
@@ -103,12 +110,19 @@ fn a_subgoal_walked_to_without_the_phase_object_pays_nothing() {
         vec![Action::Place, Action::Move(dir)],
         &goal,
     );
-    assert_eq!(env.state().inventory(), Cell::Empty, "the lettuce was dropped");
+    assert_eq!(
+        env.state().inventory(),
+        Cell::Empty,
+        "the lettuce was dropped"
+    );
     let mut at = [0.0; 2];
     env.achieved_goal(&mut at);
     assert_eq!(at, goal, "the agent stands on the sub-goal cell");
     assert!(!reached);
-    assert!(rewards.iter().all(|&r| r < 1.0), "no sub-goal reward: {rewards:?}");
+    assert!(
+        rewards.iter().all(|&r| r < 1.0),
+        "no sub-goal reward: {rewards:?}"
+    );
     assert!(!env.subgoal_reached(&at, &goal));
 }
 

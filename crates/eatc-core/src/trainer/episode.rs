@@ -207,7 +207,9 @@ where
                 .map(|tree| {
                     let b = self.bisection(tree);
                     b.layer_segments(k)
-                        .map(|(x, y)| self.planner.segment_cost(b.point(x), b.point(y), &ctx) as f64)
+                        .map(|(x, y)| {
+                            self.planner.segment_cost(b.point(x), b.point(y), &ctx) as f64
+                        })
                         .sum::<f64>()
                 })
                 .sum();

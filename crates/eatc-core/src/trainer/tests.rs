@@ -495,7 +495,10 @@ fn a_key_step_bootstraps_into_the_next_goal_and_the_final_success_is_paid_once()
     assert_eq!(obs[1], 8.0, "phase 0 pursues x = 8");
     assert!(!terminated, "the key step is no terminal: {seen:?}");
     assert_eq!(next[1], 2.0, "it bootstraps with phase 1's goal");
-    assert!((r - 150.0 * scale).abs() < 1e-6, "layer-0 sub-goal reward, scaled: {r}");
+    assert!(
+        (r - 150.0 * scale).abs() < 1e-6,
+        "layer-0 sub-goal reward, scaled: {r}"
+    );
     let (_, r, _, terminated) = seen.last().unwrap();
     assert!(*terminated);
     // env pays 150 for success; the layer-0 sub-goal reward (150) is not added
@@ -515,9 +518,9 @@ fn hindsight_relabels_store_extra_transitions_with_achieved_goals() {
     assert_eq!(relabelled, 2 * (2 + 5), "{:?}", her.agent.seen);
     assert_eq!(her.env_steps(), plain.env_steps(), "relabels take no steps");
     // a relabel whose goal is the next achieved position is a reached sub-goal
-    assert!(her
-        .agent
-        .seen
-        .iter()
-        .any(|(o, r, n, t)| *t && (o[1] - n[0]).abs() < 0.5 && *r > 0.0 && o[1] != 8.0 && o[1] != 2.0));
+    assert!(her.agent.seen.iter().any(|(o, r, n, t)| *t
+        && (o[1] - n[0]).abs() < 0.5
+        && *r > 0.0
+        && o[1] != 8.0
+        && o[1] != 2.0));
 }
