@@ -338,7 +338,6 @@ mod shipped {
 }
 
 /// Random and mutated sweep files parse to an error, never a panic.
-
 mod fuzz {
     use crate::spec::Sweep;
     use crate::testutil::SMOKE;
