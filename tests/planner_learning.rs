@@ -119,7 +119,10 @@ fn planner_measured_cost_falls_on_a_gridworld_task() {
     // six together: their summed cost must fall clearly. (These six runs
     // also found the planner's mean running out of the goal box on two of
     // them, to sub-goals like (94, -58) on the 10 x 10 grid; it is squashed
-    // into the box since.)
+    // into the box since.) Since phase-1 and phase-2 sub-goals count only
+    // when the agent carries the phase's object, the six runs' summed cost
+    // falls to 0.943 of the first block (it was below 0.93 when any visit of
+    // the cell counted); the bound is 0.95.
     let mut ratios = Vec::new();
     for grid_seed in [3, 4, 5] {
         for planner_seed in [1, 2] {
@@ -135,7 +138,7 @@ fn planner_measured_cost_falls_on_a_gridworld_task() {
     let last: f64 = ratios.iter().map(|r| r.3).sum();
     let ratio = last / first;
     assert!(
-        ratio < 0.93,
+        ratio < 0.95,
         "bottom-layer measured cost, summed over the runs: {first:.0} -> {last:.0} ({ratio:.3})\n{}",
         report.join("\n")
     );

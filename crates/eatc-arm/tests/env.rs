@@ -439,3 +439,47 @@ fn env_is_send_for_parallel_rollouts() {
     is_send(&env);
     is_send(&env.save_state());
 }
+
+/// A generator change that would put a cube over a pending sub-goal is
+/// reverted as protected, and the state is left as it was.
+#[test]
+fn perturbation_never_covers_a_protected_subgoal() {
+    let mut env = ArmEnv::new(small(ActionMode::CartesianVelocity)).unwrap();
+    let mut rng = rng_from_seed(4);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    env.reset(env.spec().suite.task(Split::Train, 1), &mut rng, &mut obs);
+    let saved = env.save_state();
+    // protect the centre of obstacle 0: any proposal keeps that cube over it
+    let t = &env.state().theta;
+    let protected = [t[0] as f32, t[1] as f32, t[2] as f32];
+    assert_eq!(
+        env.perturb_protecting(&[0.0; 20], &protected),
+        Perturbation::RevertedProtected
+    );
+    assert_eq!(env.save_state(), saved);
+    assert_eq!(env.counters().protected_proposals, 1);
+    // a point far outside every cube does not stop a zero change
+    assert_eq!(
+        env.perturb_protecting(&[0.0; 20], &[10.0, 10.0, 10.0]),
+        Perturbation::Accepted
+    );
+}
+
+/// The trait's `collided()` agrees with the arm's own collision detection
+/// after every step of random episodes, and some episodes do end in a
+/// collision (the arm's collision rate was always reported as 0 before
+/// `ArmEnv` overrode `collided`).
+#[test]
+fn conformance_collisions_are_reported() {
+    let mut env = ArmEnv::new(small(ActionMode::CartesianVelocity)).unwrap();
+    let cfg = CheckConfig {
+        tasks: 6,
+        steps: 200,
+        seed: 3,
+    };
+    let stats = eatc_core::conformance::check_collisions(&mut env, &cfg, |e: &ArmEnv| {
+        e.last_step_info().collided
+    })
+    .unwrap();
+    assert!(stats.collision_ends > 0, "{stats:?}");
+}

@@ -76,6 +76,7 @@ impl PathPlanner {
         eps: f32,
         rng: &mut Rng,
     ) -> Result<Self, PlannerError> {
+        cfg.validate()?;
         let Some((low, high)) = goal_space.bounds() else {
             return Err(PlannerError::GoalSpace(format!("{goal_space:?}")));
         };

@@ -31,10 +31,10 @@ pub const MAX_BUFFER_CAPACITY: usize = 100_000_000;
 
 fn check_hidden(hidden: &[usize], field: &'static str) -> Result<(), RlError> {
     check(
-        hidden.iter().all(|&h| h > 0),
+        !hidden.is_empty() && hidden.iter().all(|&h| h > 0),
         field,
         format!("{hidden:?}"),
-        "hidden sizes must be > 0",
+        "at least one hidden layer, every size > 0",
     )
 }
 

@@ -54,6 +54,7 @@ fn is_own_entry(name: &str) -> bool {
         || CKPT_DIRS.contains(&name)
         || OWN_FILES.contains(&name)
         || OWN_FILES.iter().any(|f| name == format!(".{f}.tmp"))
+        || name.starts_with(crate::tensorboard::FILE_PREFIX)
 }
 
 /// The entries of `root` that eatc did not write (sorted), and whether

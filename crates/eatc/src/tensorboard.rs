@@ -127,13 +127,17 @@ pub struct EventWriter {
     out: BufWriter<File>,
 }
 
+/// How the names of eatc's event files begin (a run folder may hold several:
+/// one per process that trained into it).
+pub const FILE_PREFIX: &str = "events.out.tfevents.";
+
 impl EventWriter {
     /// Create `events.out.tfevents.<seconds>.eatc.<pid>` in `dir` (a fresh
     /// file per process, as TensorBoard expects; it reads all of them).
     pub fn create(dir: &Path) -> Result<Self> {
         let t = now();
         let path = dir.join(format!(
-            "events.out.tfevents.{}.eatc.{}",
+            "{FILE_PREFIX}{}.eatc.{}",
             t as u64,
             std::process::id()
         ));

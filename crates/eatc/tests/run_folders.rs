@@ -72,7 +72,9 @@ fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
             let p = e.unwrap().path();
             if p.is_dir() {
                 stack.push(p);
-            } else {
+            } else if p.file_name().is_some_and(|n| n != ".eatc.lock") {
+                // the lock file holds the pid of the last process that
+                // locked the folder: a reader's lock rewrites it, nothing else
                 out.push((p.clone(), std::fs::read(&p).unwrap()));
             }
         }
