@@ -137,13 +137,19 @@ impl Default for RunConfig {
 
 impl RunConfig {
     /// The defaults with `preset` applied for environment `env` (a
-    /// registered name): as [`RunConfig::preset`], and the paper preset gives
-    /// the gridworld tasks the paper's 10M steps (App. B) instead of 1M.
+    /// registered name): as [`RunConfig::preset`]; the paper preset gives
+    /// the gridworld tasks the paper's 10M steps (App. B) instead of 1M, and
+    /// the arm stores 4 hindsight relabels per transition (flat SAC at the
+    /// small preset: 0% held-out success in 60k steps without, 5% and 18% on
+    /// seeds 0 and 1 with them; docs/DECISIONS.md).
     pub fn preset_for_env(preset: Preset, env: &str) -> Self {
         let mut c = RunConfig::preset(preset);
         c.run.env = env.to_string();
         if preset == Preset::Paper && env.starts_with("gridworld") {
             c.trainer.total_env_steps = 10_000_000;
+        }
+        if env == "arm" {
+            c.trainer.hindsight = 4;
         }
         c
     }
@@ -291,6 +297,13 @@ mod tests {
         assert_eq!(grid.trainer.total_env_steps, 10_000_000);
         let pusher = RunConfig::preset_for_env(Preset::Paper, "pusher");
         assert_eq!(pusher.trainer.total_env_steps, 1_000_000);
+        assert_eq!(pusher.trainer.hindsight, 0);
+        assert_eq!(
+            RunConfig::preset_for_env(Preset::Small, "arm")
+                .trainer
+                .hindsight,
+            4
+        );
         let medium = RunConfig::preset_for_env(Preset::Medium, "pusher");
         assert_eq!(
             (
