@@ -49,10 +49,10 @@ def test_tensorboard_event_file_has_the_metrics(run_dir):
 
 def test_load_policy_gives_pytorch_layout_weights(run_dir):
     pol = eatc.load_policy(run_dir)
-    assert "actor" in pol.networks
-    for name, w in pol.networks["actor"].items():
+    assert "agent/actor" in pol.networks, list(pol.networks)
+    for name, w in pol.networks["agent/actor"].items():
         assert w.dtype == np.float32 and np.isfinite(w).all(), name
-    assert any(w.ndim == 2 for w in pol.networks["actor"].values())
+    assert any(w.ndim == 2 for w in pol.networks["agent/actor"].values())
 
 
 def test_train_and_load_errors(tmp_path):

@@ -133,7 +133,8 @@ def read_safetensors(path: str | os.PathLike) -> dict[str, np.ndarray]:
 class Policy:
     """A trained agent's networks as numpy arrays in PyTorch's layout
     (``[out, in]`` weights), one dict per network file of the checkpoint:
-    ``policy.networks["actor"]`` etc. ``policy.state_dict("actor")`` gives
+    ``policy.networks["agent/actor"]`` etc. (paths inside the checkpoint,
+    without ``.safetensors``). ``policy.state_dict("agent/actor")`` gives
     ``torch.Tensor``s ready for ``nn.Module.load_state_dict`` when PyTorch is
     installed."""
 
