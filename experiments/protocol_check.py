@@ -4,7 +4,7 @@
 For every finished run of a method with a planner in a sweep folder
 (runs/<sweep>/<method>/<benchmark>/seed-<s>/), evaluate the final checkpoint
 twice with `eatc eval`: with the run's own sub-goal tree (the test protocol of
-SPEC section 2) and with `--depth 0` (the flat protocol: the agent is given
+docs/DESIGN.md §2) and with `--depth 0` (the flat protocol: the agent is given
 each phase's goal directly, as the flat methods are). The difference separates
 what the agent learnt from what the planner's sub-goals add at test time.
 
@@ -71,7 +71,7 @@ def main():
         print(f"evaluated {run}", file=sys.stderr)
     lines = [
         f"Same agents, two test protocols ({a.episodes} tasks per split, final checkpoints of `{a.sweep}`).",
-        "`tree` = the run's own sub-goal tree (SPEC §2 test protocol); `flat` = `eatc eval --depth 0`.",
+        "`tree` = the run's own sub-goal tree (docs/DESIGN.md §2 test protocol); `flat` = `eatc eval --depth 0`.",
         "",
         "| method | benchmark | protocol | success, new envs (%) | key steps, new envs (%) | return, new envs | success, training envs (%) | key steps, training envs (%) | return, training envs |",
         "|---|---|---|---|---|---|---|---|---|",

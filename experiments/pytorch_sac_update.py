@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """PyTorch reference for `cargo xtask bench sac-update`: the same SAC update at
 the same sizes, on the same machine, so the speed ratio is measured side by
-side instead of read off ../shared/ANCHORS.md.
+side instead of compared with published figures.
 
     python3 experiments/pytorch_sac_update.py --variant continuous --threads 1
 
@@ -18,7 +18,7 @@ Variants and sizes match the Rust benchmark:
 - discrete:   obs 316, 7 actions, 3 x 256 (paper Table 6).
 
 Prints the median updates/s over --reps repetitions of --updates updates,
-last, as one JSON line (SPEC section 8).
+last, as one JSON line (docs/DESIGN.md §8).
 """
 
 import argparse

@@ -89,7 +89,7 @@ pub struct ArmCounters {
     pub accepted_proposals: u64,
 }
 
-/// The 7-DoF arm reaching environment (SPEC §4.3, paper App. A.3).
+/// The 7-DoF arm reaching environment (docs/DESIGN.md §4.3, paper App. A.3).
 ///
 /// Observation (length `2·dof + 9 + 4·obstacles`): joint angles, joint
 /// velocities as fractions of their limits, end-effector position, goal, goal −

@@ -132,7 +132,7 @@ pub struct GridConfig {
     pub stones: usize,
     /// Interior wall segments per layout, each 3 cells long. Default 2.
     pub wall_segments: usize,
-    /// Probability that the deer tries a random move in a step. Default 0.2 (SPEC §4.1).
+    /// Probability that the deer tries a random move in a step. Default 0.2 (docs/DESIGN.md §4.1).
     pub deer_move_prob: f32,
     /// The deer never leaves the cells within this Manhattan distance of its
     /// start cell, so the hunting phase target stays meaningful. Default 2.
@@ -141,7 +141,7 @@ pub struct GridConfig {
     /// the agent's speed, so the agent can evade it).
     pub predator_period: u32,
     /// Probability that an acting predator moves at random instead of
-    /// towards the agent. Default 0.25 (SPEC §4.1).
+    /// towards the agent. Default 0.25 (docs/DESIGN.md §4.1).
     pub predator_random_prob: f32,
     /// Minimum Manhattan distance between the agent's and the predator's start
     /// cells. Default 6.

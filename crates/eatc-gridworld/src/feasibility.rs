@@ -1,4 +1,4 @@
-//! The feasibility (connectivity) check of SPEC §5 and BFS helpers.
+//! The feasibility (connectivity) check of docs/DESIGN.md §5 and BFS helpers.
 //!
 //! A state is feasible when every object the task still needs (including the
 //! goal object) has a 4-neighbour that the agent can walk to. Walking is over

@@ -1,7 +1,7 @@
 //! # eatc-gridworld
 //!
 //! The MiniGrid-style compositional gridworld of the EAT-C paper (App. A.2,
-//! SPEC §4.1): a 10×10 walled grid, a 5×5 egocentric one-hot view plus the
+//! docs/DESIGN.md §4.1): a 10×10 walled grid, a 5×5 egocentric one-hot view plus the
 //! inventory, move / pick-up / place actions, combining by placing a carried
 //! object onto another, and three tasks with 2–3 key steps each —
 //! `gridworld-hunting`, `gridworld-scavenging`, `gridworld-salad`. The exact

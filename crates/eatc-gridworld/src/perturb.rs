@@ -1,4 +1,4 @@
-//! The environment generator's action (paper App. A.2, SPEC §4.1) and the
+//! The environment generator's action (paper App. A.2, docs/DESIGN.md §4.1) and the
 //! environment parameters θ (paper App. A.4).
 //!
 //! **EG action.** `Space::Discrete(125)`: the index `b` encodes three base-5

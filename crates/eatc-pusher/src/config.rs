@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 pub struct PusherConfig {
     /// Seed of the task suite (layouts and tasks of all splits). Default 0.
     pub seed: u64,
-    /// Number of box obstacles n per environment. Default 6 (SPEC §4.2). 0 gives
+    /// Number of box obstacles n per environment. Default 6 (docs/DESIGN.md §4.2). 0 gives
     /// obstacle-free environments.
     pub n_obstacles: usize,
     /// Training environments. Default 50 (paper App. A.1).
@@ -48,7 +48,7 @@ pub struct PusherConfig {
     pub base_max_speed: f32,
     /// Joint speed at action ±1 in rad/s. Default 1.5.
     pub joint_max_speed: f32,
-    /// Scale of the exploration reward term (SPEC §3): 0.3 for EAT-C, ALP-GMM and
+    /// Scale of the exploration reward term (docs/DESIGN.md §3): 0.3 for EAT-C, ALP-GMM and
     /// POET, 8.0 for HRL, VDS and Ecological RL (paper App. B). Default 0.3.
     /// The term is `exploration_scale · (d_{t−1} − d_t) / 0.05` with d the
     /// shaping distance of the current phase (`crate::push::phase_distance`:

@@ -1,7 +1,7 @@
 //! [`PusherEnv`]: the [`Env`] and [`GoalEnv`] implementations — reset, step,
 //! phases and rewards.
 //!
-//! Rewards (SPEC §4.2). The environment's own reward is the exploration term
+//! Rewards (docs/DESIGN.md §4.2). The environment's own reward is the exploration term
 //! plus 150 once, on the step the object first comes within ε = 0.05 of the
 //! goal (`terminated = success = true`). The key step (phase 0 → 1) is the end
 //! effector within ε of the object *on its pushing side* (`crate::push`); it
@@ -92,7 +92,7 @@ pub struct PerturbationStats {
     pub protected: u64,
 }
 
-/// The 2D pusher environment (SPEC §4.2): a holonomic base with a 4-joint arm
+/// The 2D pusher environment (docs/DESIGN.md §4.2): a holonomic base with a 4-joint arm
 /// must reach a round object and push it to a goal among box obstacles.
 pub struct PusherEnv {
     pub(crate) config: PusherConfig,

@@ -1,4 +1,4 @@
-//! The feasibility (connectivity) check of SPEC §5 / paper D.5: rasterise the
+//! The feasibility (connectivity) check of docs/DESIGN.md §5 / paper D.5: rasterise the
 //! map into an occupancy grid whose obstacles (and walls) are inflated by the
 //! robot's radius, then search (4-connected BFS) from the object's cell; the
 //! layout is feasible when both the robot's cell (robot → object) and the

@@ -1,6 +1,6 @@
 //! # eatc-pusher
 //!
-//! The 2D pusher benchmark of EAT-C (SPEC §4.2, paper App. A.1) on rapier2d: a
+//! The 2D pusher benchmark of EAT-C (docs/DESIGN.md §4.2, paper App. A.1) on rapier2d: a
 //! holonomic mobile base carrying a planar 4-joint arm must first bring its end
 //! effector to a round object (phase 0) and then push the object to a goal
 //! (phase 1), among n axis-aligned box obstacles θ_i = (x, y, w, h) that an

@@ -1,5 +1,5 @@
 //! The seeded task suite: obstacle layouts per environment and tasks
-//! (robot start, object, goal) per layout, exactly as SPEC §4.2.
+//! (robot start, object, goal) per layout, exactly as docs/DESIGN.md §4.2.
 //!
 //! Layouts: θ_i drawn uniformly from Table 3's initial range (obstacles may
 //! overlap each other). Tasks: goal x, y ~ U(−0.35, −0.2), object x, y ~

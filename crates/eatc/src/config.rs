@@ -17,7 +17,7 @@ use eatc_pusher::PusherConfig;
 use eatc_rl::{DiscreteSacConfig, GridNetConfig, SacConfig};
 use serde::{Deserialize, Serialize};
 
-/// Size presets (SPEC §7).
+/// Size presets (docs/DESIGN.md §7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Preset {

@@ -1,9 +1,9 @@
-//! The trainer's typed configuration (paper Alg. 3–5 and App. C; SPEC §2).
+//! The trainer's typed configuration (paper Alg. 3–5 and App. C; docs/DESIGN.md §2).
 
 use serde::{Deserialize, Serialize};
 
 /// The training method: EAT-C, its ablations (paper Table 2) and the baselines
-/// (paper §5, SPEC §6). Ablations are switches of the same trainer; baselines
+/// (paper §5, docs/DESIGN.md §6). Ablations are switches of the same trainer; baselines
 /// either drive the trainer through a [`crate::trainer::Teacher`] or are
 /// strategies of their own (crate `eatc-baselines`), all behind
 /// [`crate::trainer::Strategy`].
@@ -159,7 +159,7 @@ pub struct TrainerConfig {
     /// REACH re-plans per layer before the layer is given up. Default 2.
     pub max_replans: usize,
     /// Extra cost of a failed segment, as a multiple of its budget (the
-    /// failure cost is budget × (1 + this)). Default 1.0 (SPEC §2: τ_max penalty).
+    /// failure cost is budget × (1 + this)). Default 1.0 (docs/DESIGN.md §2: τ_max penalty).
     pub failure_penalty: f32,
     /// Gradient updates of the agent per environment step collected. Default 1.0.
     pub updates_per_step: f32,

@@ -151,7 +151,7 @@ where
             });
         }
 
-        // --- credit assignment (SPEC §2) ----------------------------------------
+        // --- credit assignment (docs/DESIGN.md §2) ----------------------------------------
         if self.state.counters.layer_costs.len() < depth + 1 {
             self.state
                 .counters
@@ -181,6 +181,7 @@ where
         // per-layer measured vs predicted cost of the whole layer path (paper
         // Fig. 5b); a segment the layer never reached counts as failed (or 0
         // when the task was solved first), so the measured cost needs no model
+        let bisections: Vec<_> = trees.iter().map(|t| self.bisection(t)).collect();
         for k in lowest..=depth {
             let (mut meas, mut pred) = (0.0f64, 0.0f64);
             for (phase, tree) in trees.iter().enumerate() {
@@ -202,10 +203,9 @@ where
             slot.2 += 1;
             // the bisecting prior the planner starts from, priced by the same
             // cost model: a trained planner should plan cheaper layers
-            let bisect: f64 = trees
+            let bisect: f64 = bisections
                 .iter()
-                .map(|tree| {
-                    let b = self.bisection(tree);
+                .map(|b| {
                     b.layer_segments(k)
                         .map(|(x, y)| {
                             self.planner.segment_cost(b.point(x), b.point(y), &ctx) as f64
@@ -451,7 +451,7 @@ where
 /// midpoint, raw sample) — tree array indices.
 pub(crate) type Pending = (usize, usize, usize, usize, Vec<f32>);
 
-/// Credit assignment (SPEC §2): a midpoint inserted between (a, b) at layer k
+/// Credit assignment (docs/DESIGN.md §2): a midpoint inserted between (a, b) at layer k
 /// is charged its two child segments of layer k, c(a, g) + c(g, b); a segment's
 /// cost is the measured one where layer k executed it, else `model(a, b)`.
 pub(crate) fn charge_midpoints(
