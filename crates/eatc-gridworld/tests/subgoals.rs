@@ -67,6 +67,17 @@ fn side_step(env: &GridEnv) -> (Dir, [f32; 2]) {
 }
 
 fn run(env: &mut GridEnv, rng: &mut Rng, actions: Vec<Action>, goal: &[f32]) -> (bool, Vec<f32>) {
+    run_with(env, rng, actions, goal, 0)
+}
+
+/// [`run`] with `hindsight` relabels per stored step (rewards of both kinds).
+fn run_with(
+    env: &mut GridEnv,
+    rng: &mut Rng,
+    actions: Vec<Action>,
+    goal: &[f32],
+    hindsight: usize,
+) -> (bool, Vec<f32>) {
     let mut agent = Replay {
         actions,
         next: 0,
@@ -82,7 +93,10 @@ fn run(env: &mut GridEnv, rng: &mut Rng, actions: Vec<Action>, goal: &[f32]) -> 
             next_goal: None,
             budget: 4,
             layer: 2,
-            learn: Some(Storage::default()),
+            learn: Some(Storage {
+                hindsight,
+                ..Storage::default()
+            }),
         },
         &mut |_| {},
     );
@@ -124,6 +138,31 @@ fn a_subgoal_walked_to_without_the_phase_object_pays_nothing() {
         "no sub-goal reward: {rewards:?}"
     );
     assert!(!env.subgoal_reached(&at, &goal));
+}
+
+#[test]
+fn hindsight_relabels_follow_the_same_rule() {
+    // relabelled with the cells the agent walked to, a step carrying the
+    // lettuce is a reached sub-goal ...
+    let (mut env, mut rng) = carrying_lettuce();
+    let (dir, goal) = side_step(&env);
+    let (_, rewards) = run_with(&mut env, &mut rng, vec![Action::Move(dir)], &goal, 4);
+    assert_eq!(rewards.len(), 1 + 4, "one step, four relabels");
+    assert!(rewards[1..].iter().all(|&r| r >= env.subgoal_reward(2)));
+
+    // ... but after dropping it, no relabelled goal pays either: the real
+    // rule and the relabelled one never disagree on the same input
+    let (mut env, mut rng) = carrying_lettuce();
+    let (dir, goal) = side_step(&env);
+    let actions = vec![
+        Action::Place,
+        Action::Move(dir),
+        Action::Place,
+        Action::Place,
+    ];
+    let (_, rewards) = run_with(&mut env, &mut rng, actions, &goal, 4);
+    assert_eq!(rewards.len(), 4 * (1 + 4), "four steps, four relabels each");
+    assert!(rewards.iter().all(|&r| r < 1.0), "{rewards:?}");
 }
 
 #[test]

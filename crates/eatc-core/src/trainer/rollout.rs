@@ -125,13 +125,17 @@ pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
         ActMode::Deterministic
     };
     let hindsight = task.learn.map_or(0, |s| s.hindsight);
-    // hindsight needs the raw observations and achieved goals of every step
+    // hindsight needs the raw observations and achieved goals of every step,
+    // and whether the environment would accept a goal there at all
+    // (`subgoal_reached(a, a)`: the gridworld also asks for the phase's object)
     let (mut obs_log, mut ach_log, mut steps_log) = (Vec::new(), Vec::new(), Vec::new());
+    let mut ok_log = Vec::new();
     env.observe(&mut obs);
     env.achieved_goal(&mut achieved);
     if hindsight > 0 {
         obs_log.extend_from_slice(&obs);
         ach_log.extend_from_slice(&achieved);
+        ok_log.push(env.subgoal_reached(&achieved, &achieved));
     }
     agent_input(&obs, goal, &achieved, &mut input);
     let start_phase = env.phase();
@@ -187,6 +191,7 @@ pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 // the next phase's terms: it is neither relabelled nor a goal
                 obs_log.extend_from_slice(&obs);
                 ach_log.extend_from_slice(&achieved);
+                ok_log.push(env.subgoal_reached(&achieved, &achieved));
                 steps_log.push(Step {
                     action: action.clone(),
                     env_reward: out.reward,
@@ -212,11 +217,34 @@ pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     }
     result.reward = reward_sum;
     if let (Some(store), true) = (task.learn, hindsight > 0 && !steps_log.is_empty()) {
-        relabel(
-            env, agent, rng, task.layer, store, od, gd, &obs_log, &ach_log, &steps_log,
-        );
+        let log = Log {
+            od,
+            gd,
+            obs: &obs_log,
+            achieved: &ach_log,
+            accepts: &ok_log,
+            steps: &steps_log,
+        };
+        relabel(env, agent, rng, task.layer, store, &log);
     }
     result
+}
+
+/// The rows hindsight relabelling reads: row 0 is the sub-task's start,
+/// row i + 1 the state after logged step i.
+struct Log<'a> {
+    /// Observation and goal widths.
+    od: usize,
+    gd: usize,
+    obs: &'a [f32],
+    achieved: &'a [f32],
+    /// Whether the environment accepted a goal at the row's state at all
+    /// (`subgoal_reached(a, a)`): a relabelled goal counts as reached only
+    /// where a real sub-goal would, so relabels never contradict the real
+    /// reward rule (in the gridworld, a cell walked to after dropping the
+    /// phase's object pays nothing either way).
+    accepts: &'a [bool],
+    steps: &'a [Step],
 }
 
 /// Store every logged step again with `store.hindsight` goals achieved at
@@ -227,12 +255,10 @@ fn relabel<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     rng: &mut Rng,
     layer: usize,
     store: Storage,
-    od: usize,
-    gd: usize,
-    obs_log: &[f32],
-    ach_log: &[f32],
-    steps: &[Step],
+    log: &Log<'_>,
 ) {
+    let (od, gd) = (log.od, log.gd);
+    let (obs_log, ach_log, steps) = (log.obs, log.achieved, log.steps);
     let id = od + 2 * gd;
     let (mut input, mut next_input) = (vec![0.0; id], vec![0.0; id]);
     let n = steps.len();
@@ -246,7 +272,8 @@ fn relabel<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             let a1 = &ach_log[row(gd, t + 1)];
             agent_input(&obs_log[row(od, t)], g, a0, &mut input);
             agent_input(&obs_log[row(od, t + 1)], g, a1, &mut next_input);
-            let reached = env.goal_distance(a1, g) <= env.spec().goal_tolerance;
+            let reached =
+                log.accepts[t + 1] && env.goal_distance(a1, g) <= env.spec().goal_tolerance;
             let bonus = if reached {
                 env.subgoal_reward(layer)
             } else {
