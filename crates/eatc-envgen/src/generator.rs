@@ -3,8 +3,13 @@
 use eatc_core::{ActMode, EnvGenerator, Persist, PersistError, Rng, Space, Stats, TrainError};
 use eatc_rl::a2c::PolicyKind;
 use eatc_rl::{A2c, A2cConfig, RlError};
+use rand::Rng as _;
 use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
 use std::path::Path;
+
+/// Proposals of each kind (policy, probe) the running reward means cover.
+const RECENT: usize = 256;
 
 /// Settings of the generator: the A2C learner's (γ_e = 0.9, paper App. B).
 ///
@@ -22,6 +27,36 @@ use std::path::Path;
 pub struct EnvGenConfig {
     /// The A2C learner (policy and value MLPs, lr, γ_e, n-step, entropy bonus).
     pub a2c: A2cConfig,
+    /// Fraction of training proposals drawn uniformly from the perturbation
+    /// space instead of from the policy ("probes", default 0.1). A probe's
+    /// outcome is not learned from (A2C is on-policy; the transition before
+    /// it is cut as a truncation); it measures what a random perturbation
+    /// does to the same agent at the same time, so `probe_advantage` (the
+    /// policy's recent mean reward minus the probes') shows whether the
+    /// generator is more adversarial than domain randomisation. Its raw
+    /// return cannot show that: it falls as the agent gets faster.
+    pub probe_rate: f32,
+    /// Update only once this many proposals are recorded (default 1: once
+    /// per executed layer, whatever it holds). A layer holds 1–8 proposals,
+    /// too few for a policy-gradient step on normalised advantages; larger
+    /// values pool several layers (and episodes) into one rollout.
+    pub min_batch: usize,
+}
+
+impl EnvGenConfig {
+    /// Check the settings; the message names the field and value.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(0.0..=1.0).contains(&self.probe_rate) {
+            return Err(format!(
+                "probe_rate = {} (must be in [0, 1])",
+                self.probe_rate
+            ));
+        }
+        if self.min_batch == 0 {
+            return Err("min_batch = 0 (at least 1)".into());
+        }
+        self.a2c.validate().map_err(|e| format!("a2c: {e}"))
+    }
 }
 
 impl Default for EnvGenConfig {
@@ -34,6 +69,8 @@ impl Default for EnvGenConfig {
                 normalize_advantage: true,
                 ..A2cConfig::default()
             },
+            probe_rate: 0.1,
+            min_batch: 1,
         }
     }
 }
@@ -52,16 +89,25 @@ struct Pending {
     state: Vec<f32>,
     action: Vec<f32>,
     reward: Option<f32>,
+    /// Drawn uniformly, not from the policy: measured, not learned from.
+    #[serde(default)]
+    probe: bool,
 }
 
 /// π_e: A2C over the environment's perturbation space.
 #[derive(Debug)]
 pub struct AdversarialGenerator {
     a2c: A2c,
+    space: Space,
+    probe_rate: f32,
+    min_batch: usize,
     state_dim: usize,
     pending: Option<Pending>,
     steps: usize,
     return_sum: f32,
+    /// The last [`RECENT`] rewards of policy proposals and of probes.
+    recent_policy: VecDeque<f32>,
+    recent_probe: VecDeque<f32>,
 }
 
 impl AdversarialGenerator {
@@ -76,11 +122,25 @@ impl AdversarialGenerator {
         let a2c = A2c::new(cfg.a2c, state_dim, PolicyKind::from_space(space), rng)?;
         Ok(AdversarialGenerator {
             a2c,
+            space: space.clone(),
+            probe_rate: cfg.probe_rate,
+            min_batch: cfg.min_batch,
             state_dim,
             pending: None,
             steps: 0,
             return_sum: 0.0,
+            recent_policy: VecDeque::new(),
+            recent_probe: VecDeque::new(),
         })
+    }
+
+    /// Mean reward of the recent policy proposals minus that of the recent
+    /// probes (`None` until each kind has 32); positive: the policy's
+    /// perturbations cost the agent more than random ones.
+    pub fn probe_advantage(&self) -> Option<f32> {
+        let mean = |v: &VecDeque<f32>| v.iter().sum::<f32>() / v.len() as f32;
+        (self.recent_policy.len() >= 32 && self.recent_probe.len() >= 32)
+            .then(|| mean(&self.recent_policy) - mean(&self.recent_probe))
     }
 
     /// The underlying learner.
@@ -90,11 +150,26 @@ impl AdversarialGenerator {
 
     /// Hand a finished proposal to the learner; `next` is the following
     /// generator state, or `None` at the end of an episode (terminal).
-    fn flush(&mut self, next: Option<&[f32]>) {
+    /// `cut`: the next proposal is a probe, so the learner's episode is
+    /// truncated here (it bootstraps from `next`). A probe itself is only
+    /// measured.
+    fn flush(&mut self, next: Option<&[f32]>, cut: bool) {
         let Some(p) = self.pending.take() else { return };
         let r = p.reward.unwrap_or(0.0);
+        let recent = if p.probe {
+            &mut self.recent_probe
+        } else {
+            &mut self.recent_policy
+        };
+        if recent.len() == RECENT {
+            recent.pop_front();
+        }
+        recent.push_back(r);
+        if p.probe {
+            return;
+        }
         match next {
-            Some(n) => self.a2c.record(&p.state, &p.action, r, n, false, false),
+            Some(n) => self.a2c.record(&p.state, &p.action, r, n, false, cut),
             None => self
                 .a2c
                 .record(&p.state, &p.action, r, &p.state, true, false),
@@ -107,14 +182,23 @@ impl AdversarialGenerator {
 impl EnvGenerator for AdversarialGenerator {
     fn propose(&mut self, state: &[f32], mode: ActMode, rng: &mut Rng, b: &mut [f32]) {
         assert_eq!(state.len(), self.state_dim, "generator state length");
+        // no probes when acting deterministically; no RNG draw at rate 0
+        let probe = mode == ActMode::Explore
+            && self.probe_rate > 0.0
+            && rng.random::<f32>() < self.probe_rate;
         if self.pending.as_ref().is_some_and(|p| p.reward.is_some()) {
-            self.flush(Some(state));
+            self.flush(Some(state), probe);
         }
-        self.a2c.act(state, mode, rng, b);
+        if probe {
+            self.space.sample(rng, b);
+        } else {
+            self.a2c.act(state, mode, rng, b);
+        }
         self.pending = Some(Pending {
             state: state.to_vec(),
             action: b.to_vec(),
             reward: None,
+            probe,
         });
     }
 
@@ -123,13 +207,13 @@ impl EnvGenerator for AdversarialGenerator {
             p.reward = Some(r_e);
         }
         if last {
-            self.flush(None);
+            self.flush(None, false);
         }
     }
 
     fn train(&mut self, _rng: &mut Rng) -> Result<Stats, TrainError> {
         let mut stats = Stats::default();
-        if self.a2c.recorded() == 0 {
+        if self.a2c.recorded() < self.min_batch.max(1) {
             return Ok(stats);
         }
         let s = self.a2c.update().map_err(|e| TrainError {
@@ -144,6 +228,9 @@ impl EnvGenerator for AdversarialGenerator {
             "mean_reward",
             (self.return_sum / self.steps.max(1) as f32) as f64,
         );
+        if let Some(a) = self.probe_advantage() {
+            stats.set("probe_advantage", a as f64);
+        }
         self.steps = 0;
         self.return_sum = 0.0;
         Ok(stats)
@@ -156,6 +243,10 @@ struct Saved {
     pending: Option<Pending>,
     steps: usize,
     return_sum: f32,
+    #[serde(default)]
+    recent_policy: VecDeque<f32>,
+    #[serde(default)]
+    recent_probe: VecDeque<f32>,
 }
 
 impl Persist for AdversarialGenerator {
@@ -173,6 +264,8 @@ impl Persist for AdversarialGenerator {
             pending: self.pending.clone(),
             steps: self.steps,
             return_sum: self.return_sum,
+            recent_policy: self.recent_policy.clone(),
+            recent_probe: self.recent_probe.clone(),
         };
         let path = dir.join("generator.json");
         let text = serde_json::to_string(&saved).map_err(|e| fmt(&e))?;
@@ -209,6 +302,8 @@ impl Persist for AdversarialGenerator {
         self.pending = saved.pending;
         self.steps = saved.steps;
         self.return_sum = saved.return_sum;
+        self.recent_policy = saved.recent_policy;
+        self.recent_probe = saved.recent_probe;
         Ok(())
     }
 }
@@ -216,7 +311,6 @@ impl Persist for AdversarialGenerator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::Rng as _;
 
     /// The generator learns to be adversarial: in a toy where the agent fails
     /// its sub-task whenever b > 0 (and succeeds otherwise), the generator's
@@ -229,6 +323,7 @@ mod tests {
                 lr: 3e-3,
                 ..EnvGenConfig::default().a2c
             },
+            ..EnvGenConfig::default()
         };
         let mut eg =
             AdversarialGenerator::new(cfg, 3, &Space::uniform_box(1, -1.0, 1.0), &mut rng).unwrap();
@@ -275,7 +370,10 @@ mod tests {
                 }
                 eg.reward(r, t == 3);
             }
-            entropy = eg.train(&mut rng).unwrap().get("entropy").unwrap();
+            // a layer of probes only records nothing: keep the last entropy
+            if let Some(h) = eg.train(&mut rng).unwrap().get("entropy") {
+                entropy = h;
+            }
         }
         (entropy, recent.iter().sum::<f32>() / recent.len() as f32)
     }
@@ -288,7 +386,12 @@ mod tests {
     #[test]
     fn default_generator_commits_to_adversarial_proposals_where_sb3_settings_do_not() {
         let max = (125f64).ln();
-        let (h, r) = categorical_toy(EnvGenConfig::default(), 600);
+        // the learner's settings alone: no probes
+        let cfg = EnvGenConfig {
+            probe_rate: 0.0,
+            ..EnvGenConfig::default()
+        };
+        let (h, r) = categorical_toy(cfg, 600);
         assert!(h < 0.5 * max, "entropy {h} of {max}");
         assert!(r > -0.5, "mean r_e {r} (uniform proposals: -0.96)");
         let sb3 = EnvGenConfig {
@@ -298,6 +401,7 @@ mod tests {
                 normalize_advantage: false,
                 ..EnvGenConfig::default().a2c
             },
+            probe_rate: 0.0,
         };
         let (h, r) = categorical_toy(sb3, 600);
         assert!(
@@ -306,12 +410,72 @@ mod tests {
         );
     }
 
+    /// Probes measure random perturbations against the same agent: on a
+    /// 125-way toy where 60 proposals make the agent fail, the learned
+    /// policy's recent rewards beat the probes' (uniform: −0.52), probes
+    /// are never learned from, and a rate of 0 draws no probe.
+    #[test]
+    fn probes_show_the_policy_beats_random_perturbations() {
+        let cfg = EnvGenConfig {
+            probe_rate: 0.1,
+            ..EnvGenConfig::default()
+        };
+        let mut rng = eatc_core::rng_from_seed(11);
+        let mut eg = AdversarialGenerator::new(cfg, 4, &Space::Discrete(125), &mut rng).unwrap();
+        let mut b = [0.0f32];
+        let (mut proposals, mut learned, mut first) = (0, 0, None);
+        for _ in 0..600 {
+            for t in 0..4 {
+                let s = [rng.random::<f32>(), 1.0, 0.5, 0.25];
+                eg.propose(&s, ActMode::Explore, &mut rng, &mut b);
+                proposals += 1;
+                eg.reward(if b[0] < 60.0 { 0.0 } else { -1.0 }, t == 3);
+            }
+            let stats = eg.train(&mut rng).unwrap();
+            learned += stats.get("steps").unwrap_or(0.0) as usize;
+            if first.is_none() {
+                first = eg.probe_advantage();
+            }
+        }
+        let probes = proposals - learned;
+        assert!(
+            (150..330).contains(&probes),
+            "{probes} probes in {proposals}"
+        );
+        let adv = eg.probe_advantage().unwrap();
+        assert!(adv > 0.3, "probe advantage {adv} (first {first:?})");
+
+        let mut off = AdversarialGenerator::new(
+            EnvGenConfig {
+                probe_rate: 0.0,
+                ..EnvGenConfig::default()
+            },
+            4,
+            &Space::Discrete(125),
+            &mut rng,
+        )
+        .unwrap();
+        for t in 0..40 {
+            off.propose(&[0.1, 0.2, 0.3, 0.4], ActMode::Explore, &mut rng, &mut b);
+            off.reward(0.0, t == 39);
+        }
+        assert_eq!(off.train(&mut rng).unwrap().get("steps"), Some(40.0));
+        assert!(EnvGenConfig {
+            probe_rate: 1.5,
+            ..EnvGenConfig::default()
+        }
+        .validate()
+        .is_err());
+    }
+
     #[test]
     fn categorical_generator_for_discrete_spaces() {
         let mut rng = eatc_core::rng_from_seed(1);
-        let mut eg =
-            AdversarialGenerator::new(EnvGenConfig::default(), 4, &Space::Discrete(125), &mut rng)
-                .unwrap();
+        let cfg = EnvGenConfig {
+            probe_rate: 0.0,
+            ..EnvGenConfig::default()
+        };
+        let mut eg = AdversarialGenerator::new(cfg, 4, &Space::Discrete(125), &mut rng).unwrap();
         let mut b = [0.0f32];
         for _ in 0..20 {
             eg.propose(&[0.1, 0.2, 0.3, 0.4], ActMode::Explore, &mut rng, &mut b);

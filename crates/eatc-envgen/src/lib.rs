@@ -6,7 +6,11 @@
 //! space (gridworld). One generator step is one sub-task: it observes
 //! s_e = (environment near the agent, g_{t−1}, g_t, agent's achieved goal),
 //! proposes b_t, and is rewarded r_e = −1 when the agent then completes the
-//! sub-task, else 0; the last sub-task of a layer ends its episode. Clipping
+//! sub-task, else 0 (the trainer's default grades it by the time taken); the
+//! last sub-task of a layer ends its episode. A fraction
+//! ([`EnvGenConfig::probe_rate`], default 0.1) of proposals are uniform
+//! "probes" that are measured but not learned from: `probe_advantage` tells
+//! whether the policy perturbs more adversarially than random. Clipping
 //! (Eq. 5) and feasibility are the environment's: the generator never bypasses
 //! [`eatc_core::Perturbable::perturb`].
 //!
@@ -23,7 +27,8 @@
 //!     eg.reward(-1.0, t == 3); // the agent completed every sub-task
 //! }
 //! let stats = eg.train(&mut rng).unwrap();
-//! assert!(stats.get("steps").unwrap() == 4.0);
+//! // the learned-from proposals (the others were probes)
+//! assert!(stats.get("steps").unwrap_or(0.0) <= 4.0);
 //! ```
 
 mod generator;

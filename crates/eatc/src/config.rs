@@ -244,10 +244,7 @@ impl RunConfig {
                 "planner",
                 self.planner.validate().map_err(|e| e.to_string()),
             ),
-            (
-                "envgen.a2c",
-                self.envgen.a2c.validate().map_err(|e| e.to_string()),
-            ),
+            ("envgen", self.envgen.validate()),
             (
                 "gridworld",
                 self.gridworld.validate().map_err(|e| e.to_string()),
