@@ -94,9 +94,14 @@ impl RunData {
 
     /// (env_steps, value) of every row that has `key`.
     pub fn series(&self, key: &str) -> Vec<(f64, f64)> {
+        self.series_against("env_steps", key)
+    }
+
+    /// (x, value) of every row that has both the key `x` and `key`.
+    pub fn series_against(&self, x: &str, key: &str) -> Vec<(f64, f64)> {
         self.metrics
             .iter()
-            .filter_map(|r| Some((row_get(r, "env_steps")?, row_get(r, key)?)))
+            .filter_map(|r| Some((row_get(r, x)?, row_get(r, key)?)))
             .filter(|(x, y)| x.is_finite() && y.is_finite())
             .collect()
     }

@@ -18,7 +18,7 @@ mod table;
 
 pub use load::{load, RunData};
 pub use plot::{draw_bars, draw_curves};
-pub use stats::{aggregate_curve, CurvePoint, Stat};
+pub use stats::{aggregate_curve_against, CurvePoint, Stat};
 pub use table::{compute_table, fmt_cell, fmt_steps, Table};
 
 use crate::spec::{benchmark_label, method_label, CurveSpec, Source, Sweep, TableKind, TableSpec};
@@ -29,6 +29,15 @@ use std::fmt::Write as _;
 use std::fs;
 use std::path::{Path, PathBuf};
 use table::or_all;
+
+/// The axis label of a curve's x key: `env steps`, `tasks seen`, or the key.
+fn x_label(key: &str) -> String {
+    match key {
+        "env_steps" => "env steps".into(),
+        "charts/tasks_seen" => "tasks seen".into(),
+        k => k.into(),
+    }
+}
 
 /// Default layout when the sweep file has no `[report]`: success on new
 /// environments vs steps, and the final test success table.
@@ -41,6 +50,7 @@ fn default_report(sweep: &Sweep) -> (Vec<CurveSpec>, Vec<TableSpec>) {
             id: "success".into(),
             title: "Success rate on test tasks in new environments".into(),
             metric: "charts/success_heldout_env".into(),
+            x: "env_steps".into(),
             y_label: "success rate".into(),
             scale: 1.0,
             benchmarks: Vec::new(),
@@ -145,22 +155,24 @@ pub fn generate(dir: &Path, out: Option<&Path>, include_unfinished: bool) -> Res
                         .iter()
                         .filter(|r| &r.method == m && &r.benchmark == b)
                         .collect();
-                    (m.clone(), aggregate_curve(&rs, &c.metric, c.scale))
+                    let pts = aggregate_curve_against(&rs, &c.x, &c.metric, c.scale);
+                    (m.clone(), pts)
                 })
                 .filter(|(_, p)| !p.is_empty())
                 .collect();
-            draw_curves(&out, &stem, &title, &c.y_label, c.scale, &series)?;
+            let x_label = x_label(&c.x);
+            draw_curves(&out, &stem, &title, &x_label, &c.y_label, c.scale, &series)?;
             let _ = writeln!(md, "## {title}\n");
             let _ = writeln!(md, "![{title}]({stem}.png) ([SVG]({stem}.svg))\n");
             let _ = writeln!(
                 md,
-                "`{}` vs env steps; line = mean, band = ± std over seeds.\n",
+                "`{}` vs {x_label}; line = mean, band = ± std over seeds.\n",
                 c.metric
             );
             // the final point of each curve, as a table
             let _ = writeln!(
                 md,
-                "| Methods | env steps | final {} |\n|---|---|---|",
+                "| Methods | {x_label} | final {} |\n|---|---|---|",
                 c.metric
             );
             for (m, pts) in &series {
@@ -188,7 +200,7 @@ pub fn generate(dir: &Path, out: Option<&Path>, include_unfinished: bool) -> Res
                 stem.clone(),
                 serde_json::json!(series
                     .iter()
-                    .map(|(m, pts)| (m.clone(), pts.iter().map(|p| serde_json::json!({"env_steps": p.x, "mean": p.mean, "std": p.std, "n": p.n})).collect::<Vec<_>>()))
+                    .map(|(m, pts)| (m.clone(), pts.iter().map(|p| serde_json::json!({c.x.as_str(): p.x, "mean": p.mean, "std": p.std, "n": p.n})).collect::<Vec<_>>()))
                     .collect::<BTreeMap<_, _>>()),
             );
             files.figures.push(stem);

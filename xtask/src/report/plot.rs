@@ -96,6 +96,7 @@ pub(super) fn fmt_axis_steps(x: f64) -> String {
 pub(super) fn draw_curves_on<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     title: &str,
+    x_label: &str,
     y_label: &str,
     scale: f64,
     series: &[(String, Vec<CurvePoint>)],
@@ -129,7 +130,7 @@ pub(super) fn draw_curves_on<DB: DrawingBackend>(
         .map_err(plot_err)?;
     chart
         .configure_mesh()
-        .x_desc("env steps")
+        .x_desc(x_label)
         .y_desc(y_label)
         .x_label_formatter(&|x| fmt_axis_steps(*x))
         .label_style(("sans-serif", 14))
@@ -262,6 +263,7 @@ pub fn draw_curves(
     out: &Path,
     stem: &str,
     title: &str,
+    x_label: &str,
     y_label: &str,
     scale: f64,
     series: &[(String, Vec<CurvePoint>)],
@@ -271,6 +273,7 @@ pub fn draw_curves(
     draw_curves_on(
         BitMapBackend::new(&png, (W, H)).into_drawing_area(),
         title,
+        x_label,
         y_label,
         scale,
         series,
@@ -280,6 +283,7 @@ pub fn draw_curves(
     draw_curves_on(
         SVGBackend::new(&svg, (W, H)).into_drawing_area(),
         title,
+        x_label,
         y_label,
         scale,
         series,

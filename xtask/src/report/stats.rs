@@ -61,14 +61,19 @@ pub(super) fn interp(s: &[(f64, f64)], x: f64) -> Option<f64> {
     Some(last.1)
 }
 
-/// Mean ± std over runs of `key` against env steps. When every run has the
-/// same evaluation steps they are used as they are; otherwise each run is
+/// Mean ± std over runs of `key` against the metric `x`. When every run has
+/// the same x values they are used as they are; otherwise each run is
 /// linearly interpolated on 100 evenly spaced points over the range every
 /// run covers.
-pub fn aggregate_curve(runs: &[&RunData], key: &str, scale: f64) -> Vec<CurvePoint> {
+pub fn aggregate_curve_against(
+    runs: &[&RunData],
+    x: &str,
+    key: &str,
+    scale: f64,
+) -> Vec<CurvePoint> {
     let series: Vec<Vec<(f64, f64)>> = runs
         .iter()
-        .map(|r| r.series(key))
+        .map(|r| r.series_against(x, key))
         .filter(|s| !s.is_empty())
         .collect();
     if series.is_empty() {

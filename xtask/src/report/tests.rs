@@ -229,7 +229,7 @@ fn unfinished_runs_are_included_on_request() {
     assert_eq!(data.runs.len(), 6);
     let rs: Vec<&RunData> = data.runs.iter().filter(|r| r.method == "sac").collect();
     // misaligned steps: resampled on the common range [0, 1000]
-    let c = aggregate_curve(&rs, "charts/success_heldout_env", 1.0);
+    let c = aggregate_curve_against(&rs, "env_steps", "charts/success_heldout_env", 1.0);
     assert_eq!(c.len(), 100);
     let last = c.last().unwrap();
     assert!(close(last.x, 1000.0));
@@ -245,7 +245,7 @@ fn aligned_curves_keep_their_steps_and_scale() {
     let root = fixture("report-curve");
     let data = load(&root, false).unwrap();
     let rs: Vec<&RunData> = data.runs.iter().filter(|r| r.method == "eatc").collect();
-    let c = aggregate_curve(&rs, "charts/success_heldout_env", 100.0);
+    let c = aggregate_curve_against(&rs, "env_steps", "charts/success_heldout_env", 100.0);
     let xs: Vec<f64> = c.iter().map(|p| p.x).collect();
     assert_eq!(xs, vec![0.0, 1000.0, 2000.0]);
     assert!(close(c[2].mean, 90.0) && close(c[2].std, 10.0));
@@ -309,4 +309,33 @@ fn step_formatting() {
     assert_eq!(fmt_steps(20_000.0), "20k");
     assert_eq!(fmt_steps(2_500.0), "2.5k");
     assert_eq!(fmt_steps(400.0), "400");
+}
+
+#[test]
+fn a_curve_can_be_drawn_against_another_metric() {
+    let root = temp_dir("report-x");
+    let spec = SPEC.replace(
+        "y_label = \"success rate\"\n",
+        "y_label = \"success rate\"\nx = \"charts/tasks_seen\"\n",
+    );
+    fs::write(root.join("sweep.toml"), spec).unwrap();
+    for seed in 0..3u64 {
+        let d = root.join("eatc").join("arm").join(format!("seed-{seed}"));
+        fs::create_dir_all(&d).unwrap();
+        // the middle row has no tasks count: it is skipped, not read as 0
+        let rows = format!(
+            "{{\"env_steps\": 0, \"charts/tasks_seen\": 0, \"charts/success_heldout_env\": 0.0}}\n\
+             {{\"env_steps\": 500, \"charts/success_heldout_env\": 0.5}}\n\
+             {{\"env_steps\": 1000, \"charts/tasks_seen\": 40, \"charts/success_heldout_env\": 0.{seed}}}\n"
+        );
+        fs::write(d.join("metrics.jsonl"), rows).unwrap();
+    }
+    let data = load(&root, true).unwrap();
+    let rs: Vec<&RunData> = data.runs.iter().collect();
+    let c = aggregate_curve_against(&rs, "charts/tasks_seen", "charts/success_heldout_env", 1.0);
+    let xs: Vec<f64> = c.iter().map(|p| p.x).collect();
+    assert_eq!(xs, vec![0.0, 40.0]);
+    assert!(close(c[1].mean, 0.1), "{c:?}");
+    let sw = crate::spec::Sweep::load(&root.join("sweep.toml")).unwrap();
+    assert_eq!(sw.report.curves[0].x, "charts/tasks_seen");
 }

@@ -82,8 +82,11 @@ pub struct CurveSpec {
     pub id: String,
     /// Caption.
     pub title: String,
-    /// The metrics.jsonl key drawn against `env_steps`.
+    /// The metrics.jsonl key drawn against `x`.
     pub metric: String,
+    /// The metrics.jsonl key of the x axis: `env_steps` (default) or e.g.
+    /// `charts/tasks_seen` (learning against the number of tasks sampled).
+    pub x: String,
     /// Y-axis label.
     pub y_label: String,
     /// Multiply values by this. Default 1.
@@ -118,6 +121,8 @@ pub(super) struct RawCurve {
     id: String,
     title: String,
     metric: String,
+    #[serde(default)]
+    x: Option<String>,
     #[serde(default)]
     y_label: Option<String>,
     #[serde(default)]
@@ -218,6 +223,11 @@ pub(super) fn parse_report(
             id: c.id.clone(),
             title: c.title.clone(),
             metric: c.metric.clone(),
+            x: match c.x.as_deref() {
+                None => "env_steps".into(),
+                Some("") => bail!("{f}.x: empty"),
+                Some(x) => x.into(),
+            },
             y_label: c.y_label.clone().unwrap_or_else(|| c.metric.clone()),
             scale: check_scale(&f, c.scale)?,
             benchmarks: c.benchmarks.clone(),
