@@ -189,6 +189,20 @@ struct EvalArgs {
     /// is — it separates what the agent learnt from what the sub-goals add.
     #[arg(long)]
     depth: Option<usize>,
+    /// Where the test tree comes from: `planner` (its mean, the paper's
+    /// protocol; default) or `bisect` (geometric midpoints: the untrained
+    /// planner's tree, to compare a trained planner with its prior on the
+    /// same agent; methods with a planner only).
+    #[arg(long, value_parser = parse_test_tree)]
+    tree: Option<eatc_core::trainer::TestTree>,
+}
+
+fn parse_test_tree(s: &str) -> Result<eatc_core::trainer::TestTree, String> {
+    use eatc_core::trainer::TestTree;
+    [TestTree::Planner, TestTree::Bisect]
+        .into_iter()
+        .find(|t| t.name() == s)
+        .ok_or_else(|| format!("unknown test tree `{s}`: `planner` or `bisect`"))
 }
 
 #[derive(Debug, Args)]
@@ -568,6 +582,17 @@ fn eval_cmd(args: &EvalArgs) -> Result<()> {
         cfg.trainer
             .validate()
             .map_err(|e| anyhow::anyhow!("--depth {depth}: {e}"))?;
+    }
+    if let Some(tree) = args.tree {
+        if !cfg.trainer.method.uses_planner() {
+            anyhow::bail!(
+                "--tree {}: method `{}` of {} has no planner to build a tree with",
+                tree.name(),
+                cfg.trainer.method,
+                args.run.display()
+            );
+        }
+        cfg.trainer.test_tree = tree;
     }
     let wiring::Outcome::Evaluated(report) =
         wiring::run(&cfg, wiring::Job::Eval { dir: &dir, tasks })?

@@ -143,6 +143,31 @@ impl GeneratorReward {
     }
 }
 
+/// Where the test protocol's sub-goal tree comes from (training always
+/// samples the planner).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TestTree {
+    /// The planner's mean at every midpoint (the paper's protocol). Default.
+    #[default]
+    Planner,
+    /// The geometric midpoint of every segment (projected like a planner
+    /// sub-goal): the untrained planner's tree, so that `eatc eval` can
+    /// compare a trained planner with the prior it started from on the same
+    /// agent.
+    Bisect,
+}
+
+impl TestTree {
+    /// The config spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            TestTree::Planner => "planner",
+            TestTree::Bisect => "bisect",
+        }
+    }
+}
+
 /// Trainer settings. Every field has the paper's value (or the documented
 /// choice where the paper is silent) as its default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -186,6 +211,9 @@ pub struct TrainerConfig {
     /// Hindsight relabels per stored transition ("future" strategy): 0 = off.
     /// Default 0; see docs/DECISIONS.md for the per-benchmark choice.
     pub hindsight: usize,
+    /// The test protocol's tree. Default `planner`.
+    #[serde(default)]
+    pub test_tree: TestTree,
 }
 
 impl Default for TrainerConfig {
@@ -205,6 +233,7 @@ impl Default for TrainerConfig {
             reward_scale: 1.0 / 150.0,
             generator_reward: GeneratorReward::TimeCost,
             hindsight: 0,
+            test_tree: TestTree::Planner,
         }
     }
 }

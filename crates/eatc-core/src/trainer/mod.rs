@@ -29,7 +29,7 @@ mod teacher;
 #[cfg(test)]
 mod tests;
 
-pub use config::{GeneratorReward, Method, TrainerConfig};
+pub use config::{GeneratorReward, Method, TestTree, TrainerConfig};
 pub use eval::{eval_rng, evaluate_with, EvalEpisode, EvalReport, SplitReport};
 pub use rollout::{flat_episode, run_subtask, Storage, Subtask, SubtaskResult};
 pub use strategy::{load_json, load_part, save_json, save_part, Strategy};
@@ -332,8 +332,14 @@ where
             for (l, m, r) in mids {
                 // a midpoint's parents are its layer-(k-1) neighbours l and r
                 let (a, b) = (tree.point(l).to_vec(), tree.point(r).to_vec());
-                self.planner
-                    .propose(&a, &b, ctx, mode, &mut self.state.rng, &mut raw);
+                if !train && self.cfg.test_tree == TestTree::Bisect {
+                    for ((ri, ai), bi) in raw.iter_mut().zip(&a).zip(&b) {
+                        *ri = 0.5 * (ai + bi);
+                    }
+                } else {
+                    self.planner
+                        .propose(&a, &b, ctx, mode, &mut self.state.rng, &mut raw);
+                }
                 g.copy_from_slice(&raw);
                 if g.iter().any(|v| !v.is_finite()) {
                     // a diverged planner must not poison the environment

@@ -524,3 +524,20 @@ fn hindsight_relabels_store_extra_transitions_with_achieved_goals() {
         && o[1] != 8.0
         && o[1] != 2.0));
 }
+
+#[test]
+fn a_bisecting_test_tree_asks_the_planner_nothing() {
+    let mut tr = trainer(Method::Eatc, 2);
+    tr.evaluate(2).unwrap();
+    let asked = tr.planner.proposals;
+    assert!(asked > 0, "the default test tree is the planner's");
+    tr.cfg.test_tree = TestTree::Bisect;
+    let bisected = tr.evaluate(2).unwrap();
+    assert_eq!(
+        tr.planner.proposals, asked,
+        "no proposal for a bisecting tree"
+    );
+    // the reference planner bisects too: the same report either way
+    tr.cfg.test_tree = TestTree::Planner;
+    assert_eq!(tr.evaluate(2).unwrap(), bisected);
+}
