@@ -1,12 +1,15 @@
 #!/usr/bin/env python3
-"""Test the same trained agents under two test protocols (issue 7).
+"""Test the same trained agents under three test protocols.
 
 For every finished run of a method with a planner in a sweep folder
 (runs/<sweep>/<method>/<benchmark>/seed-<s>/), evaluate the final checkpoint
-twice with `eatc eval`: with the run's own sub-goal tree (the test protocol of
-docs/DESIGN.md §2) and with `--depth 0` (the flat protocol: the agent is given
-each phase's goal directly, as the flat methods are). The difference separates
-what the agent learnt from what the planner's sub-goals add at test time.
+three times with `eatc eval`: with the run's own sub-goal tree (the test
+protocol of docs/DESIGN.md §2), with `--tree bisect` (geometric midpoints:
+the tree of the untrained planner the run started from) and with `--depth 0`
+(the flat protocol: the agent is given each phase's goal directly, as the
+flat methods are). `tree` against `flat` separates what the agent learnt from
+what the planner's sub-goals add at test time; `tree` against `bisect` tells
+whether the trained planner beats its prior on the same agent.
 
 Usage:
     python3 experiments/protocol_check.py runs/table2-all-small \
@@ -25,12 +28,11 @@ import subprocess
 import sys
 
 PLANNER_METHODS = {"eatc", "no-eg", "sgt-pg", "eatc-eg-poet"}
+PROTOCOLS = (("tree", []), ("bisect", ["--tree", "bisect"]), ("flat", ["--depth", "0"]))
 
 
-def evaluate(eatc, run, episodes, depth):
-    cmd = [eatc, "eval", str(run), "--episodes", str(episodes)]
-    if depth is not None:
-        cmd += ["--depth", str(depth)]
+def evaluate(eatc, run, episodes, extra):
+    cmd = [eatc, "eval", str(run), "--episodes", str(episodes)] + extra
     out = subprocess.run(cmd, capture_output=True, text=True)
     if out.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed: {out.stderr.strip()}")
@@ -62,8 +64,8 @@ def main():
         method, bench = run.parent.parent.name, run.parent.name
         if method not in PLANNER_METHODS:
             continue
-        for proto, d in (("tree", None), ("flat", 0)):
-            rep = evaluate(a.eatc, run, a.episodes, d)
+        for proto, extra in PROTOCOLS:
+            rep = evaluate(a.eatc, run, a.episodes, extra)
             cell = table.setdefault((method, bench), {}).setdefault(proto, {})
             for split in ("heldout_env", "heldout_task"):
                 for metric in ("success_rate", "mean_progress", "mean_return"):
@@ -71,13 +73,14 @@ def main():
         print(f"evaluated {run}", file=sys.stderr)
     lines = [
         f"Same agents, two test protocols ({a.episodes} tasks per split, final checkpoints of `{a.sweep}`).",
-        "`tree` = the run's own sub-goal tree (docs/DESIGN.md §2 test protocol); `flat` = `eatc eval --depth 0`.",
+        "`tree` = the run's own sub-goal tree (docs/DESIGN.md §2 test protocol); `bisect` = `eatc eval --tree bisect` "
+        "(the untrained planner's tree, same agent); `flat` = `eatc eval --depth 0`.",
         "",
         "| method | benchmark | protocol | success, new envs (%) | key steps, new envs (%) | return, new envs | success, training envs (%) | key steps, training envs (%) | return, training envs |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for (method, bench), protos in sorted(table.items(), key=lambda kv: (kv[0][1], kv[0][0])):
-        for proto in ("tree", "flat"):
+        for proto, _ in PROTOCOLS:
             c = protos[proto]
             row = [method, bench, proto]
             for split in ("heldout_env", "heldout_task"):

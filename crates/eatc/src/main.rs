@@ -523,14 +523,16 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
         unreachable!("a training job")
     };
     println!(
-        "{} {} seed {}: {} env steps in {:.1} s; success on new environments {:.2}, on training environments with new tasks {:.2}; results in {}",
+        "{} {} seed {}: {} env steps in {:.1} s; success on new environments {:.2} (key steps {:.2}), on training environments with new tasks {:.2} (key steps {:.2}); results in {}",
         cfg.run.env,
         cfg.trainer.method,
         cfg.run.seed,
         summary.env_steps,
         summary.wall_time,
         summary.eval.heldout_env.success_rate,
+        summary.eval.heldout_env.mean_progress,
         summary.eval.heldout_task.success_rate,
+        summary.eval.heldout_task.mean_progress,
         dir.path().display()
     );
     Ok(())
