@@ -29,6 +29,15 @@
 //! # Ok::<(), eatc_arm::ArmError>(())
 //! ```
 //!
+//! Modules: `chain` (URDF loading), `kinematics`, `collision`, `diffik`,
+//! `ik`, `rrt`, and the environment in the layout of the other simulators:
+//! `env` (construction, reset, step, goal interface), `state` (the
+//! restorable state, step diagnostics, counters), `theta` (obstacle
+//! parameters), `suite` (seeded layouts and tasks), `feasibility`, `perturb`
+//! (environment generator and θ access), `task_params` (start and goal as
+//! parameters for ALP-GMM "control all"), `observation`, `render`,
+//! `scripted` (the RRT-following controller: the solvability ceiling).
+//!
 //! Design decisions (control period, ε, suite sizes, Eq. 5 steps, rewards) are
 //! documented in `docs/benchmarks/arm.md` and on `ArmConfig`.
 //!
@@ -50,14 +59,28 @@ mod diffik;
 mod env;
 mod error;
 #[cfg(feature = "ik")]
+mod feasibility;
+#[cfg(feature = "ik")]
 mod ik;
 mod kinematics;
+#[cfg(feature = "ik")]
+mod observation;
+#[cfg(feature = "ik")]
+mod perturb;
 mod pose;
 #[cfg(feature = "ik")]
 mod render;
 mod rrt;
 #[cfg(feature = "ik")]
 mod scripted;
+#[cfg(feature = "ik")]
+mod state;
+#[cfg(feature = "ik")]
+mod suite;
+#[cfg(feature = "ik")]
+mod task_params;
+#[cfg(feature = "ik")]
+mod theta;
 
 pub use chain::{
     xml_depth, Chain, ChainJoint, JointKind, JointLimits, LinkGeometry, MeshPolicy, ShapeSpec,
@@ -69,7 +92,7 @@ pub use config::{ActionMode, ArmConfig, Bounds3, ObstacleRanges, TaskCheck};
 #[cfg(feature = "ik")]
 pub use diffik::{DiffIk, DiffIkConfig, QpInfo};
 #[cfg(feature = "ik")]
-pub use env::{ArmCounters, ArmEnv, ArmState, ArmStepInfo, PARAMS_PER_OBSTACLE};
+pub use env::ArmEnv;
 pub use error::ArmError;
 #[cfg(feature = "ik")]
 pub use ik::{IkConfig, IkSolution, PositionIk};
@@ -77,6 +100,10 @@ pub use pose::Iso;
 pub use rrt::{rrt_connect, RrtConfig, RrtOutcome};
 #[cfg(feature = "ik")]
 pub use scripted::{RrtFollower, ScriptedConfig, ScriptedOutcome};
+#[cfg(feature = "ik")]
+pub use state::{ArmCounters, ArmState, ArmStepInfo};
+#[cfg(feature = "ik")]
+pub use theta::PARAMS_PER_OBSTACLE;
 
 /// The bundled URDF text of `crates/eatc-arm/assets/arm7.urdf`.
 pub const ARM7_URDF: &str = include_str!("../assets/arm7.urdf");

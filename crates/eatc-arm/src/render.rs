@@ -2,7 +2,8 @@
 //! left) and side (x–z, right) — with the arm's links, obstacles, the goal, the
 //! start and sub-goal overlay paths.
 
-use crate::env::{ArmEnv, PARAMS_PER_OBSTACLE};
+use crate::env::ArmEnv;
+use crate::theta::PARAMS_PER_OBSTACLE;
 use eatc_core::{Color, GoalEnv, Overlay, Render, Scene, Shape};
 use glam::DVec3;
 
