@@ -6,6 +6,8 @@ use serde::{Deserialize, Serialize};
 pub const SIZE: usize = 10;
 /// Number of cells of the grid.
 pub const CELLS: usize = SIZE * SIZE;
+/// Most movable obstacles (trees + stones) a layout may hold.
+pub const MAX_OBSTACLES: usize = 16;
 
 /// The content of one grid cell. The agent itself is not a cell content: it
 /// stands on an [`Cell::Empty`] cell and is tracked separately.

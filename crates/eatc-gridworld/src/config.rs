@@ -226,7 +226,7 @@ impl GridConfig {
                 return bad(field, v.to_string(), "must be > 0");
             }
         }
-        if self.trees + self.stones > crate::MAX_OBSTACLES {
+        if self.trees + self.stones > crate::cell::MAX_OBSTACLES {
             return bad(
                 "trees + stones",
                 (self.trees + self.stones).to_string(),

@@ -38,10 +38,7 @@ pub struct GridEnv {
     /// Start states per split, indexed `env * tasks_per_env + task`.
     starts: [Vec<GridState>; 3],
     pub(crate) state: GridState,
-    pub(crate) perturbation_space: Space,
     pub(crate) param_space: Space,
-    /// Bounds of the task parameters (see `task_params.rs`).
-    pub(crate) task_param_space: Space,
     pub(crate) stats: PerturbStats,
 }
 
@@ -102,9 +99,7 @@ impl GridEnv {
             spec,
             starts,
             state,
-            perturbation_space: Space::Discrete(crate::perturb::EG_ACTIONS),
             param_space: Space::uniform_box(2 * n_obst, 1.0, (SIZE - 2) as f32),
-            task_param_space: crate::task_params::task_param_space(kind),
             stats: PerturbStats::default(),
             config,
         })

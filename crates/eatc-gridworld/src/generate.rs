@@ -5,10 +5,10 @@
 //! [`Split::Train`] and [`Split::HeldOutTask`] (same layouts, new tasks) and
 //! `test` for [`Split::HeldOutEnv`]. A task depends on `(seed, split, env, task)`.
 
-use crate::cell::{Cell, Dir, Pos, CELLS, SIZE};
+use crate::cell::{Cell, Dir, Pos, CELLS, MAX_OBSTACLES, SIZE};
 use crate::config::{GridConfig, GridError, TaskKind};
 use crate::feasibility::{distances, feasible, reach, walkable};
-use crate::state::{GridState, Status, MAX_OBSTACLES};
+use crate::state::{GridState, Status};
 use eatc_core::{rng_from_seed, Rng, Split, TaskRef};
 use rand::Rng as _;
 

@@ -40,12 +40,11 @@ mod state;
 mod task_params;
 
 pub use action::{Action, NUM_ACTIONS};
-pub use cell::{recipe, Cell, Dir, Pos, CELLS, SIZE, VIEW_CHANNELS};
+pub use cell::{recipe, Cell, Dir, Pos, CELLS, MAX_OBSTACLES, SIZE, VIEW_CHANNELS};
 pub use config::{GridConfig, GridError, TaskKind, UnknownTask, EXPLORATION_UNIT};
 pub use env::{GridEnv, PerturbStats, CONTEXT_DIM};
 pub use perturb::{eg_digits, eg_index, EG_ACTIONS, EG_OBSTACLES, PERTURBATION_OBS_DIM};
 pub use render::cell_color;
 pub use state::{
-    GridState, Status, FACING_LEN, INVENTORY_LEN, MAX_OBSTACLES, OBS_DIM, PROGRESS_LEN, VIEW,
-    VIEW_LEN,
+    GridState, Status, FACING_LEN, INVENTORY_LEN, OBS_DIM, PROGRESS_LEN, VIEW, VIEW_LEN,
 };

@@ -14,10 +14,11 @@
 //! **θ.** The cells of all movable obstacles, `(x_0, y_0, x_1, y_1, ...)`, trees
 //! first, each coordinate in `[1, 8]` (the interior).
 
-use crate::cell::{Cell, Dir, Pos, SIZE};
+use crate::cell::{Cell, Dir, Pos, MAX_OBSTACLES, SIZE};
 use crate::env::GridEnv;
 use crate::feasibility::{feasible, reach, walkable};
-use crate::state::{MAX_OBSTACLES, OBS_DIM};
+use crate::state::OBS_DIM;
+use crate::task_params::task_param_space;
 use eatc_core::{EnvParams, Perturbable, Perturbation, Space};
 
 /// Obstacles one EG action may move.
@@ -28,6 +29,9 @@ pub const EG_ACTIONS: usize = 125;
 /// followed by `(dx / 9, dy / 9, present)` of each selected obstacle relative
 /// to the agent.
 pub const PERTURBATION_OBS_DIM: usize = OBS_DIM + 3 * EG_OBSTACLES;
+
+/// The generator's action space: one of [`EG_ACTIONS`] joint moves.
+static PERTURBATION_SPACE: Space = Space::Discrete(EG_ACTIONS);
 
 /// Decode an EG action index into the three digits (0 stay, 1–4 W/E/N/S).
 pub const fn eg_digits(b: usize) -> [usize; EG_OBSTACLES] {
@@ -73,7 +77,7 @@ impl Perturbable for GridEnv {
         Some(theta)
     }
     fn perturbation_space(&self) -> &Space {
-        &self.perturbation_space
+        &PERTURBATION_SPACE
     }
 
     fn perturbation_obs(&self, out: &mut [f32]) {
@@ -107,7 +111,7 @@ impl Perturbable for GridEnv {
     /// the task needs.
     fn perturb_protecting(&mut self, b: &[f32], protected: &[f32]) -> Perturbation {
         let mut v = [b[0]];
-        self.perturbation_space.clip(&mut v);
+        PERTURBATION_SPACE.clip(&mut v);
         let code = if v[0].is_nan() { 0 } else { v[0] as usize };
         let digits = eg_digits(code);
         let sel = self.eg_selection();
@@ -231,7 +235,7 @@ impl EnvParams for GridEnv {
     /// (hunting: wood, metal, deer; salad: lettuce, tomato, plate; scavenging:
     /// the two foods), each coordinate in `[1, 8]` (see `task_params.rs`).
     fn task_param_space(&self) -> Option<&Space> {
-        Some(&self.task_param_space)
+        Some(task_param_space(self.kind))
     }
 
     /// The start cell and the key-step targets as placed (scavenging: the

@@ -2,13 +2,11 @@
 //! observation builder.
 
 use crate::action::Action;
-use crate::cell::{recipe, Cell, Dir, Pos, CELLS, SIZE, VIEW_CHANNELS};
+use crate::cell::{recipe, Cell, Dir, Pos, CELLS, MAX_OBSTACLES, SIZE, VIEW_CHANNELS};
 use crate::config::{GridConfig, TaskKind, EXPLORATION_UNIT};
 use eatc_core::{Rng, TaskRef};
 use rand::RngCore;
 
-/// Most movable obstacles (trees + stones) a layout may hold.
-pub const MAX_OBSTACLES: usize = 16;
 /// Side of the egocentric view.
 pub const VIEW: usize = 5;
 /// Length of the flattened one-hot view (`5 · 5 · 13`).

@@ -37,6 +37,7 @@ use crate::feasibility::feasible;
 use crate::generate::{phase_targets, task_objects};
 use crate::state::Status;
 use eatc_core::{Perturbation, Space};
+use std::sync::OnceLock;
 
 /// Number of key-step objects whose cells are task parameters.
 pub(crate) const fn task_object_count(kind: TaskKind) -> usize {
@@ -52,8 +53,15 @@ pub(crate) const fn task_param_dim(kind: TaskKind) -> usize {
 }
 
 /// The bounds of the task parameters of `kind`.
-pub(crate) fn task_param_space(kind: TaskKind) -> Space {
-    Space::uniform_box(task_param_dim(kind), 1.0, (SIZE - 2) as f32)
+pub(crate) fn task_param_space(kind: TaskKind) -> &'static Space {
+    static SPACES: OnceLock<[Space; 3]> = OnceLock::new();
+    let spaces = SPACES.get_or_init(|| {
+        TaskKind::ALL.map(|k| Space::uniform_box(task_param_dim(k), 1.0, (SIZE - 2) as f32))
+    });
+    &spaces[TaskKind::ALL
+        .iter()
+        .position(|k| *k == kind)
+        .expect("TaskKind::ALL lists every kind")]
 }
 
 /// Whether `c` stays in place when the task's objects are re-placed.
@@ -94,7 +102,7 @@ impl GridEnv {
             2 + 2 * n
         );
         let mut v = p.to_vec();
-        self.task_param_space.clip(&mut v);
+        task_param_space(self.kind).clip(&mut v);
         let cell = |i: usize| Pos::new(v[2 * i].round() as u8, v[2 * i + 1].round() as u8);
         let agent = cell(0);
         let mut grid = self.state.grid;

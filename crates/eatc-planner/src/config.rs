@@ -1,6 +1,6 @@
 //! Planner hyperparameters.
 
-use crate::planner::PlannerError;
+use crate::error::PlannerError;
 use serde::{Deserialize, Serialize};
 
 /// Settings of [`crate::PathPlanner`]. The paper gives no planner

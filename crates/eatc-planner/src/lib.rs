@@ -34,7 +34,9 @@
 //! ```
 
 mod config;
+mod error;
 mod planner;
 
 pub use config::PlannerConfig;
-pub use planner::{PathPlanner, PlannerError};
+pub use error::PlannerError;
+pub use planner::PathPlanner;

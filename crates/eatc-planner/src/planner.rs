@@ -1,5 +1,6 @@
 //! [`PathPlanner`]: π_p and c_φ on eatc-tensor.
 
+use crate::error::PlannerError;
 use crate::PlannerConfig;
 use eatc_core::{
     ActMode, MidpointSample, Persist, PersistError, Planner, Rng, SegmentRecord, Space, Stats,
@@ -13,17 +14,6 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
 use std::path::Path;
-
-/// Constructing a planner failed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum PlannerError {
-    /// The goal space must be a box with finite bounds.
-    #[error("planner: the goal space must be a box with finite bounds, got {0}")]
-    GoalSpace(String),
-    /// A config value is out of range.
-    #[error("planner config: {0}")]
-    Config(String),
-}
 
 /// Counters and baselines saved with the weights.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]

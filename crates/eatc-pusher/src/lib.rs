@@ -37,7 +37,9 @@
 //! `world` (the rapier scene), [`suite`] (seeded layouts and tasks),
 //! [`feasibility`] (occupancy grid + BFS, and the push-feasibility check),
 //! [`push`] (pre-push point, pushing-side key step, shaping distances),
-//! [`plan`] (object and base path planning), [`observation`], `perturb`
+//! `placement` (when a task is a valid placement on a layout: the rules the
+//! suite's sampler and the task parameters share), [`plan`] (object and base
+//! path planning), [`observation`], `perturb`
 //! (environment generator and θ access), `task_params` (start, object and
 //! goal as parameters for ALP-GMM "control all"), `state` (save/restore), `render`,
 //! [`scripted`] (the obstacle-aware scripted pusher: the solvability ceiling).
@@ -49,6 +51,7 @@ pub mod feasibility;
 pub mod geometry;
 pub mod observation;
 mod perturb;
+mod placement;
 pub mod plan;
 pub mod push;
 mod render;

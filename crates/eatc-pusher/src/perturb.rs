@@ -19,7 +19,7 @@ use crate::geometry::{point_box_distance, table3, Theta};
 use crate::observation::{
     nearest_obstacles, write_perturbation_obs, NEAREST, PERTURBATION_OBS_DIM,
 };
-use crate::suite::{robot_clear_of_box, CLEARANCE};
+use crate::placement::{robot_clear_of_box, CLEARANCE};
 use crate::world::OBJECT_RADIUS;
 use crate::PusherEnv;
 use eatc_core::{EnvParams, Perturbable, Perturbation, Space};

@@ -7,33 +7,22 @@
 //! (base, stretched-out arm, object and the goal disc are clear of obstacles,
 //! walls and each other), neither phase is already complete, and the
 //! feasibility check passes (base connectivity and
-//! push feasibility, `crate::feasibility::Feasibility`). Training and held-out-task splits share the
+//! push feasibility, `crate::feasibility::Feasibility`; the rules are
+//! `crate::placement`). Training and held-out-task splits share the
 //! training layouts; every (split, env, task) has its own RNG stream.
 
 use crate::feasibility::Feasibility;
-use crate::geometry::{point_box_distance, segment_box_distance, table3, Theta};
-use crate::world::{arm_chain, BASE_RADIUS, LINK_LENGTH, LINK_RADIUS, N_JOINTS};
+use crate::geometry::{table3, Theta};
+use crate::placement::placement_valid;
 use crate::PusherError;
 use eatc_core::{rng_from_seed, Rng, Split};
 use rand::Rng as _;
-use serde::{Deserialize, Serialize};
 
-/// Clearance kept between things that must not overlap (m).
-pub const CLEARANCE: f32 = 0.002;
+pub use crate::placement::{robot_clear_of_box, Task, CLEARANCE};
+
 const LAYOUT_ATTEMPTS: usize = 1000;
 const TASK_ATTEMPTS: usize = 10_000;
 const PROBE_ATTEMPTS: usize = 200;
-
-/// One task: where the robot's base starts, where the object lies, the goal.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Task {
-    /// Base start position.
-    pub robot: [f32; 2],
-    /// Object start position.
-    pub object: [f32; 2],
-    /// Goal position of the object.
-    pub goal: [f32; 2],
-}
 
 fn mix(mut z: u64) -> u64 {
     // splitmix64 finaliser
@@ -55,22 +44,6 @@ fn split_tag(split: Split) -> u64 {
         Split::HeldOutEnv => 2,
         Split::HeldOutTask => 3,
     }
-}
-
-/// Does a robot at `p` with joints `q` keep clear of `t` (by `CLEARANCE`)?
-pub fn robot_clear_of_box(p: [f32; 2], q: &[f32; N_JOINTS], t: &Theta) -> bool {
-    if point_box_distance(p, t) < BASE_RADIUS + CLEARANCE {
-        return false;
-    }
-    let (angles, origins, _) = arm_chain(p, q);
-    (0..N_JOINTS).all(|i| {
-        let a = origins[i];
-        let b = [
-            a[0] + LINK_LENGTH * angles[i].cos(),
-            a[1] + LINK_LENGTH * angles[i].sin(),
-        ];
-        segment_box_distance(a, b, t) >= LINK_RADIUS + CLEARANCE
-    })
 }
 
 fn uniform2(rng: &mut Rng, lo: f32, hi: f32) -> [f32; 2] {
@@ -107,7 +80,7 @@ pub fn draw_task(
             object,
             goal,
         };
-        if crate::task_params::placement_valid(&task, obstacles, tolerance, grid) {
+        if placement_valid(&task, obstacles, tolerance, grid) {
             return Some(task);
         }
     }

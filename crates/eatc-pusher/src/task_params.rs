@@ -6,13 +6,13 @@
 //!
 //! Bounds come from the arena: each point may lie anywhere in the map with its
 //! body's radius (and [`CLEARANCE`]) kept from the walls. A placement is valid
-//! under the same rules as the suite's task sampler ([`crate::suite::draw_task`]):
-//! base, stretched-out arm, object and goal disc clear of the obstacles, walls
-//! and each other, neither phase already complete (end effector or goal not
-//! already within the goal tolerance of the object), and the feasibility
-//! check (robot → object → goal through free space, and the object pushable
-//! to the goal: `crate::feasibility::Feasibility`) passing. An invalid one is
-//! rejected and leaves the task unchanged.
+//! under the same rules as the suite's task sampler ([`crate::suite::draw_task`]),
+//! `crate::placement`'s: base, stretched-out arm, object and goal disc clear of
+//! the obstacles, walls and each other, neither phase already complete (end
+//! effector or goal not already within the goal tolerance of the object), and
+//! the feasibility check (robot → object → goal through free space, and the
+//! object pushable to the goal: `crate::feasibility::Feasibility`) passing. An
+//! invalid one is rejected and leaves the task unchanged.
 //!
 //! A valid one rebuilds the episode as a reset would with that task on the
 //! current θ: the world's pristine sets, the current obstacles, robot and
@@ -23,12 +23,9 @@
 //! [`TaskRef`](eatc_core::TaskRef) is kept (the next reset reloads the suite's
 //! task). The step count is kept: it is meant to be called right after a reset.
 
-use crate::feasibility::Feasibility;
 use crate::geometry::HALF_MAP;
-use crate::geometry::{dist, point_box_distance, point_segment_distance, wall_clearance, Theta};
-use crate::suite::{robot_clear_of_box, Task, CLEARANCE};
-use crate::world::START_JOINTS;
-use crate::world::{arm_chain, BASE_RADIUS, LINK_LENGTH, LINK_RADIUS, N_JOINTS, OBJECT_RADIUS};
+use crate::placement::{placement_valid, Task, CLEARANCE};
+use crate::world::{BASE_RADIUS, N_JOINTS, OBJECT_RADIUS, START_JOINTS};
 use crate::PusherEnv;
 use eatc_core::{Perturbation, Space};
 use std::sync::OnceLock;
@@ -55,45 +52,6 @@ pub(crate) fn write_task(task: &Task, out: &mut [f32]) {
     out[..2].copy_from_slice(&task.robot);
     out[2..4].copy_from_slice(&task.object);
     out[4..6].copy_from_slice(&task.goal);
-}
-
-/// Whether `task` is a valid placement on `obstacles` (the rules of the module
-/// docs; the suite's sampler applies the same ones, its sampling ranges keeping
-/// object and goal away from the walls).
-pub(crate) fn placement_valid(
-    task: &Task,
-    obstacles: &[Theta],
-    tolerance: f32,
-    grid: &mut Feasibility,
-) -> bool {
-    let Task {
-        robot,
-        object,
-        goal,
-    } = *task;
-    let (angles, origins, ee) = arm_chain(robot, &START_JOINTS);
-    let arm_ok = (0..N_JOINTS).all(|i| {
-        let a = origins[i];
-        let b = [
-            a[0] + LINK_LENGTH * angles[i].cos(),
-            a[1] + LINK_LENGTH * angles[i].sin(),
-        ];
-        point_segment_distance(object, a, b) >= OBJECT_RADIUS + LINK_RADIUS + CLEARANCE
-            && wall_clearance(b, LINK_RADIUS + CLEARANCE) >= 0.0
-    });
-    let ok = arm_ok
-        && dist(robot, object) >= BASE_RADIUS + OBJECT_RADIUS + CLEARANCE
-        && dist(ee, object) > tolerance
-        && dist(object, goal) > tolerance
-        && wall_clearance(robot, BASE_RADIUS + CLEARANCE) >= 0.0
-        && wall_clearance(object, OBJECT_RADIUS + CLEARANCE) >= 0.0
-        && wall_clearance(goal, OBJECT_RADIUS + CLEARANCE) >= 0.0
-        && obstacles.iter().all(|t| {
-            robot_clear_of_box(robot, &START_JOINTS, t)
-                && point_box_distance(object, t) >= OBJECT_RADIUS + CLEARANCE
-                && point_box_distance(goal, t) >= OBJECT_RADIUS + CLEARANCE
-        });
-    ok && grid.check(obstacles, robot, object, goal)
 }
 
 impl PusherEnv {

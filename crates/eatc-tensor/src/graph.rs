@@ -3,7 +3,21 @@
 use faer::Par;
 
 use crate::kernels::{col_sums, gemm, sigmoid, softplus, Operand, Transpose};
-use crate::{Activation, ParamId, ParamStore, Threads};
+use crate::{ParamId, ParamStore, Threads};
+
+/// The activation after a layer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Activation {
+    /// No activation.
+    #[default]
+    Identity,
+    /// `max(x, 0)`.
+    Relu,
+    /// `tanh(x)`.
+    Tanh,
+    /// Logistic sigmoid.
+    Sigmoid,
+}
 
 /// A handle to a value recorded on a [`Graph`]. Valid until the next
 /// [`Graph::clear`] (using a stale handle panics).

@@ -100,9 +100,9 @@ mod threads;
 
 pub use error::TensorError;
 pub use faer::Par;
-pub use graph::{Graph, Var};
+pub use graph::{Activation, Graph, Var};
 pub use kernels::Transpose;
-pub use nn::{Activation, InferBuffers, Linear, Mlp};
+pub use nn::{InferBuffers, Linear, Mlp};
 pub use optim::{Adam, AdamConfig, WeightDecay};
 pub use param::{ParamId, ParamStore, SaveLayout};
 pub use threads::Threads;

@@ -1,22 +1,8 @@
 //! Layers: [`Linear`] and [`Mlp`], with PyTorch's default initialisation.
 
-use crate::graph::bias_act_inplace;
+use crate::graph::{bias_act_inplace, Activation};
 use crate::kernels::{gemm, Operand, Transpose};
 use crate::{Graph, ParamId, ParamStore, Rng, SaveLayout, Threads, Var};
-
-/// The activation after a layer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Activation {
-    /// No activation.
-    #[default]
-    Identity,
-    /// `max(x, 0)`.
-    Relu,
-    /// `tanh(x)`.
-    Tanh,
-    /// Logistic sigmoid.
-    Sigmoid,
-}
 
 /// A fully connected layer `y = x · W + b`.
 ///
