@@ -31,7 +31,9 @@
 
 use crate::gmm::{choose_proportional, Gmm, GmmConfig, GmmParts};
 use eatc_core::trainer::{load_json, save_json, EpisodeOutcome, Teacher};
-use eatc_core::{rng_from_seed, EnvParams, PersistError, Perturbable, Perturbation, Rng, Space};
+use eatc_core::{
+    rng_from_seed, EnvParams, Persist, PersistError, Perturbable, Perturbation, Rng, Space,
+};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -197,6 +199,16 @@ pub struct AlpGmm {
 }
 
 impl AlpGmm {
+    /// The method's name: `alp-gmm`, or `alp-gmm-all` when it controls the
+    /// task too (also recorded in its checkpoint).
+    pub fn method_name(&self) -> &'static str {
+        if self.control_all {
+            "alp-gmm-all"
+        } else {
+            "alp-gmm"
+        }
+    }
+
     /// A teacher over `env`'s θ (and its task parameters when `control_all`).
     /// Errors: an invalid config (naming the field), a parameter space that
     /// is not a box with finite bounds, or `control_all` on an environment
@@ -448,11 +460,7 @@ impl AlpGmm {
 
 impl<E: EnvParams + Perturbable + ?Sized> Teacher<E> for AlpGmm {
     fn name(&self) -> &'static str {
-        if self.control_all {
-            "alp-gmm-all"
-        } else {
-            "alp-gmm"
-        }
+        self.method_name()
     }
 
     /// Sample and apply a parameter vector (the trainer's `rng` is unused: the
@@ -475,13 +483,15 @@ impl<E: EnvParams + Perturbable + ?Sized> Teacher<E> for AlpGmm {
             self.record(&p, outcome.ret);
         }
     }
+}
 
+impl Persist for AlpGmm {
     fn save(&self, dir: &Path) -> Result<(), PersistError> {
         let bits32 = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
         let bits64 = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
         let saved = Saved {
             version: VERSION,
-            method: Teacher::<E>::name(self).to_string(),
+            method: self.method_name().to_string(),
             dim: self.dim(),
             rng: self.rng.clone(),
             params: self
@@ -516,7 +526,7 @@ impl<E: EnvParams + Perturbable + ?Sized> Teacher<E> for AlpGmm {
             path: path.clone(),
             message,
         };
-        let name = Teacher::<E>::name(self);
+        let name = self.method_name();
         if s.version != VERSION || s.method != name || s.dim != self.dim() {
             return Err(fail(format!(
                 "checkpoint of {} v{} with {} parameters, this teacher is {name} v{VERSION} \

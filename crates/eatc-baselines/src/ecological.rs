@@ -285,13 +285,20 @@ where
         self.env.restore_state(&saved);
         report
     }
+}
 
+impl<E, A> Persist for Ecological<E, A>
+where
+    E: Perturbable + Restore,
+    A: Agent + Persist,
+{
     /// `ecological.json` and `agent/`. The simulator state of a life in
     /// progress is not saved: a resumed run restarts that life from its task.
     fn save(&self, dir: &Path) -> Result<(), PersistError> {
         save_json(dir, "ecological.json", &self.state)?;
         save_part(dir, "agent", &self.agent)
     }
+
     fn load(&mut self, dir: &Path) -> Result<(), PersistError> {
         let mut state: State = load_json(dir, "ecological.json")?;
         load_part(dir, "agent", &mut self.agent)?;

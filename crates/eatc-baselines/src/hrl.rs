@@ -242,7 +242,7 @@ where
             .train(high_updates, &mut self.state.rng)
             .map_err(|e| TrainError {
                 component: format!("hrl high level ({})", e.component),
-                message: e.message,
+                ..e
             })?;
         for (k, v) in hs.0 {
             stats.set(&format!("high/{k}"), v);
@@ -382,6 +382,7 @@ where
                     next_obs: &s2,
                     terminated,
                     truncated,
+                    goal: &target,
                 });
                 log.high_transitions += 1;
             }
@@ -414,10 +415,7 @@ where
         let suite = self.env.spec().suite;
         let n = suite.len(Split::Train);
         if n == 0 {
-            return Err(TrainError {
-                component: "hrl".into(),
-                message: "the suite has no training tasks".into(),
-            });
+            return Err(TrainError::new("hrl", "the suite has no training tasks"));
         }
         let task = suite.task(Split::Train, self.state.rng.random_range(0..n));
         let mut obs = vec![0.0; self.env.spec().observation.flat_dim()];
@@ -475,7 +473,14 @@ where
             .with_progress_of(&*env))
         })
     }
+}
 
+impl<E, H, A> Persist for Hrl<E, H, A>
+where
+    E: Perturbable + Restore,
+    H: Agent + Persist,
+    A: Agent + Persist,
+{
     /// `hrl.json` (the hierarchy's state), `agent/` (the low level, named like
     /// every method's agent) and `high/` (the high level).
     fn save(&self, dir: &Path) -> Result<(), PersistError> {

@@ -21,7 +21,8 @@
 
 use eatc_core::trainer::{agent_input, Teacher};
 use eatc_core::{
-    ActMode, Agent, GoalEnv, PersistError, Rng, Split, Stats, TaskRef, TrainError, Transition,
+    ActMode, Agent, GoalEnv, Persist, PersistError, Rng, Split, Stats, TaskRef, TrainError,
+    Transition,
 };
 use eatc_tensor::{Activation, Adam, AdamConfig, Graph, InferBuffers, Mlp, ParamStore, Threads};
 use rand::Rng as _;
@@ -414,9 +415,9 @@ impl<E: GoalEnv> Teacher<E> for Vds {
             spec.action.flat_dim(),
         );
         if od + 2 * gd != self.input_dim || ad != self.action_dim {
-            return Err(TrainError {
-                component: "teacher".into(),
-                message: format!(
+            return Err(TrainError::new(
+                "teacher",
+                format!(
                     "vds: built for input_dim {} and action_dim {}, but `{}` has {} and {}",
                     self.input_dim,
                     self.action_dim,
@@ -424,7 +425,7 @@ impl<E: GoalEnv> Teacher<E> for Vds {
                     od + 2 * gd,
                     ad
                 ),
-            });
+            ));
         }
         if n == 0 {
             return Ok(None);
@@ -491,10 +492,10 @@ impl<E: GoalEnv> Teacher<E> for Vds {
         for _ in 0..self.cfg.updates_per_train {
             let l = self.update(rng);
             if !l.is_finite() {
-                return Err(TrainError {
-                    component: "teacher".into(),
-                    message: format!("vds: Q-ensemble TD loss is {l} at update {}", self.updates),
-                });
+                return Err(TrainError::new(
+                    "teacher",
+                    format!("vds: Q-ensemble TD loss is {l} at update {}", self.updates),
+                ));
             }
             loss += l;
         }
@@ -511,7 +512,9 @@ impl<E: GoalEnv> Teacher<E> for Vds {
         }
         Ok(stats)
     }
+}
 
+impl Persist for Vds {
     /// `vds.json` (config, dimensions, buffer, pending transition, counters)
     /// and per member `q{m}.safetensors`, `q{m}_target.safetensors`,
     /// `q{m}_adam.safetensors`.
@@ -621,6 +624,7 @@ mod tests {
             next_obs: s2,
             terminated,
             truncated: false,
+            goal: &[],
         }
     }
 

@@ -6,6 +6,7 @@
 use crate::Rng;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::Arc;
 
 /// Whether a policy explores (samples) or acts deterministically (evaluation).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -22,7 +23,7 @@ pub enum ActMode {
 pub struct Transition<'a> {
     /// Input before the action.
     pub obs: &'a [f32],
-    /// The action taken.
+    /// The action taken (a discrete index is one `f32`).
     pub action: &'a [f32],
     /// Reward (environment reward plus sub-goal reward).
     pub reward: f32,
@@ -32,6 +33,10 @@ pub struct Transition<'a> {
     pub terminated: bool,
     /// Cut by a budget or the horizon: bootstrap from `next_obs`.
     pub truncated: bool,
+    /// The sub-goal the transition was collected for (already part of
+    /// `obs`/`next_obs`; a learner may store it beside them, e.g. for
+    /// relabelling). The trainer always fills it; empty when there is none.
+    pub goal: &'a [f32],
 }
 
 /// Scalar training statistics of one learner update, by name: plain names
@@ -56,13 +61,52 @@ impl Stats {
 }
 
 /// A learner failed (NaN/inf in a loss or parameter, bad data).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 #[error("{component}: {message}")]
 pub struct TrainError {
     /// Which component (`agent`, `planner`, `envgen`).
     pub component: String,
     /// What went wrong, naming the loss and step.
     pub message: String,
+    /// The learner's own error behind it, when there is one (kept as the
+    /// [`source`](std::error::Error::source), so `anyhow`'s `{:#}` prints it).
+    #[source]
+    pub source: Option<Arc<dyn std::error::Error + Send + Sync>>,
+}
+
+impl TrainError {
+    /// A failure of `component` with no underlying error.
+    pub fn new(component: impl Into<String>, message: impl Into<String>) -> Self {
+        TrainError {
+            component: component.into(),
+            message: message.into(),
+            source: None,
+        }
+    }
+
+    /// A failure of `component` caused by `source`; `message` says what was
+    /// being done.
+    pub fn caused_by(
+        component: impl Into<String>,
+        message: impl Into<String>,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> Self {
+        TrainError {
+            component: component.into(),
+            message: message.into(),
+            source: Some(Arc::new(source)),
+        }
+    }
+}
+
+/// Equal when component and message are (the sources are compared by text).
+impl PartialEq for TrainError {
+    fn eq(&self, other: &Self) -> bool {
+        self.component == other.component
+            && self.message == other.message
+            && self.source.as_ref().map(|e| e.to_string())
+                == other.source.as_ref().map(|e| e.to_string())
+    }
 }
 
 /// Saving or loading a component's checkpoint failed.
@@ -99,6 +143,21 @@ pub enum PersistError {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+}
+
+impl PersistError {
+    /// [`PersistError::Decode`]: `context` on `path` failed because of `source`.
+    pub fn decode(
+        path: &Path,
+        context: impl Into<String>,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> Self {
+        PersistError::Decode {
+            path: path.display().to_string(),
+            context: context.into(),
+            source: Box::new(source),
+        }
+    }
 }
 
 /// A component whose whole training state can be written to and read from a

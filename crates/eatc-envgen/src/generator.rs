@@ -132,10 +132,10 @@ impl EnvGenerator for AdversarialGenerator {
         if self.a2c.recorded() == 0 {
             return Ok(stats);
         }
-        let s = self.a2c.update().map_err(|e| TrainError {
-            component: "envgen".into(),
-            message: e.to_string(),
-        })?;
+        let s = self
+            .a2c
+            .update()
+            .map_err(|e| TrainError::caused_by("envgen", "the A2C update failed", e))?;
         stats.set("policy_loss", s.policy_loss as f64);
         stats.set("value_loss", s.value_loss as f64);
         stats.set("entropy", s.entropy as f64);
@@ -160,14 +160,10 @@ struct Saved {
 
 impl Persist for AdversarialGenerator {
     fn save(&self, dir: &Path) -> Result<(), PersistError> {
-        let fmt = |e: &dyn std::fmt::Display| PersistError::Format {
-            path: dir.display().to_string(),
-            message: e.to_string(),
-        };
         // the learner's own RNG slot is unused (the trainer owns the RNG)
         self.a2c
             .save(dir, &eatc_core::rng_from_seed(0))
-            .map_err(|e| fmt(&e))?;
+            .map_err(|e| PersistError::decode(dir, "saving the A2C learner", e))?;
         let saved = Saved {
             state_dim: self.state_dim,
             pending: self.pending.clone(),
@@ -175,7 +171,8 @@ impl Persist for AdversarialGenerator {
             return_sum: self.return_sum,
         };
         let path = dir.join("generator.json");
-        let text = serde_json::to_string(&saved).map_err(|e| fmt(&e))?;
+        let text = serde_json::to_string(&saved)
+            .map_err(|e| PersistError::decode(&path, "serialising", e))?;
         std::fs::write(&path, text).map_err(|source| PersistError::Io {
             path: path.display().to_string(),
             source,
@@ -188,10 +185,8 @@ impl Persist for AdversarialGenerator {
             path: path.display().to_string(),
             source,
         })?;
-        let saved: Saved = serde_json::from_str(&text).map_err(|e| PersistError::Format {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
+        let saved: Saved = serde_json::from_str(&text)
+            .map_err(|e| PersistError::decode(&path, "corrupt checkpoint file", e))?;
         if saved.state_dim != self.state_dim {
             return Err(PersistError::Format {
                 path: path.display().to_string(),
@@ -201,10 +196,8 @@ impl Persist for AdversarialGenerator {
                 ),
             });
         }
-        let (a2c, _) = A2c::load(dir).map_err(|e| PersistError::Format {
-            path: dir.display().to_string(),
-            message: e.to_string(),
-        })?;
+        let (a2c, _) =
+            A2c::load(dir).map_err(|e| PersistError::decode(dir, "loading the A2C learner", e))?;
         self.a2c = a2c;
         self.pending = saved.pending;
         self.steps = saved.steps;

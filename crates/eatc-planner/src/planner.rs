@@ -401,18 +401,17 @@ fn check(what: &str, v: f32, step: u64) -> Result<(), TrainError> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(TrainError {
-            component: "planner".into(),
-            message: format!("{what} is {v} at update {step}"),
-        })
+        Err(TrainError::new(
+            "planner",
+            format!("{what} is {v} at update {step}"),
+        ))
     }
 }
 
-fn io_err(path: &Path, e: impl std::fmt::Display) -> PersistError {
-    PersistError::Format {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
+/// A tensor or JSON file of the checkpoint could not be written or read;
+/// the error is kept as the source.
+fn io_err(path: &Path, e: impl std::error::Error + Send + Sync + 'static) -> PersistError {
+    PersistError::decode(path, "the planner's checkpoint file", e)
 }
 
 impl Persist for PathPlanner {

@@ -2,15 +2,12 @@
 //! [`eatc_core::Agent`]s, and all three learners are [`eatc_core::Persist`]
 //! (their checkpoint directories, replay buffer included).
 
-use crate::{DiscreteSac, ReplaySave, Sac, Transition};
+use crate::{DiscreteSac, ReplaySave, Sac};
 use eatc_core::{ActMode, Agent, Persist, PersistError, Rng, Stats, TrainError};
 use std::path::Path;
 
 fn train_err(e: crate::RlError) -> TrainError {
-    TrainError {
-        component: "agent".into(),
-        message: e.to_string(),
-    }
+    TrainError::caused_by("agent", "the SAC update failed", e)
 }
 
 fn persist_err(dir: &Path, e: crate::RlError) -> PersistError {
@@ -18,18 +15,6 @@ fn persist_err(dir: &Path, e: crate::RlError) -> PersistError {
         path: dir.display().to_string(),
         context: "the learner's checkpoint".into(),
         source: Box::new(e),
-    }
-}
-
-fn rl_transition<'a>(t: &eatc_core::Transition<'a>) -> Transition<'a> {
-    Transition {
-        obs: t.obs,
-        action: t.action,
-        reward: t.reward,
-        next_obs: t.next_obs,
-        terminated: t.terminated,
-        truncated: t.truncated,
-        goal: &[],
     }
 }
 
@@ -49,7 +34,7 @@ macro_rules! sac_agent {
             }
 
             fn observe(&mut self, t: &eatc_core::Transition<'_>) {
-                self.store(&rl_transition(t));
+                self.store(t);
             }
 
             fn train(&mut self, steps: usize, rng: &mut Rng) -> Result<Stats, TrainError> {

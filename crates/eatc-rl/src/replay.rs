@@ -18,31 +18,12 @@ use crate::error::RlError;
 use eatc_core::Rng;
 use rand::Rng as _;
 
-/// One transition as the caller hands it to [`ReplayBuffer::push`].
-///
-/// `obs` and `next_obs` are what the learner sees: for a goal-conditioned
-/// agent they already contain the goal (env observation ⊕ sub-goal).
-/// `goal` is the sub-goal the transition was collected for, stored
-/// separately (for relabelling or analysis); empty when the buffer's goal
-/// dimension is 0.
-#[derive(Debug, Clone, Copy)]
-pub struct Transition<'a> {
-    /// Observation `s_t` (length `obs_dim`).
-    pub obs: &'a [f32],
-    /// Action `a_t` (length `action_dim`; a discrete index is one `f32`).
-    pub action: &'a [f32],
-    /// Reward `r_t`.
-    pub reward: f32,
-    /// The true next observation `s_{t+1}` — at a truncation, the final
-    /// observation of the episode, not the reset observation.
-    pub next_obs: &'a [f32],
-    /// A true terminal: do not bootstrap from `next_obs`.
-    pub terminated: bool,
-    /// Cut by a time limit: bootstrap from `next_obs` as usual.
-    pub truncated: bool,
-    /// The sub-goal this transition was collected for (length `goal_dim`).
-    pub goal: &'a [f32],
-}
+/// One transition as the caller hands it to [`ReplayBuffer::push`]:
+/// `eatc-core`'s, the type the trainer hands every agent. `obs` and
+/// `next_obs` are what the learner sees (for a goal-conditioned agent they
+/// already contain the goal); `goal` is stored separately when the buffer has
+/// a goal dimension (for relabelling or analysis).
+pub use eatc_core::Transition;
 
 /// A sampled minibatch, row-major (`size × dim`). Allocate once with
 /// [`Batch::new`] (or [`ReplayBuffer::new_batch`]) and refill it with
@@ -168,7 +149,7 @@ impl ReplayBuffer {
 
     /// Store a transition, overwriting the oldest once full. Panics if a
     /// slice length does not match the buffer's dimensions (contract
-    /// violation).
+    /// violation). A buffer without a goal dimension ignores `t.goal`.
     pub fn push(&mut self, t: &Transition<'_>) {
         assert_eq!(t.obs.len(), self.obs_dim, "ReplayBuffer::push: obs length");
         assert_eq!(
@@ -181,17 +162,21 @@ impl ReplayBuffer {
             self.action_dim,
             "ReplayBuffer::push: action length"
         );
-        assert_eq!(
-            t.goal.len(),
-            self.goal_dim,
-            "ReplayBuffer::push: goal length"
-        );
+        if self.goal_dim > 0 {
+            assert_eq!(
+                t.goal.len(),
+                self.goal_dim,
+                "ReplayBuffer::push: goal length"
+            );
+        }
         let i = self.pos;
         let (o, a, g) = (self.obs_dim, self.action_dim, self.goal_dim);
         self.obs[i * o..(i + 1) * o].copy_from_slice(t.obs);
         self.next_obs[i * o..(i + 1) * o].copy_from_slice(t.next_obs);
         self.actions[i * a..(i + 1) * a].copy_from_slice(t.action);
-        self.goals[i * g..(i + 1) * g].copy_from_slice(t.goal);
+        if g > 0 {
+            self.goals[i * g..(i + 1) * g].copy_from_slice(t.goal);
+        }
         self.rewards[i] = t.reward;
         self.terminated[i] = f32::from(u8::from(t.terminated));
         self.truncated[i] = f32::from(u8::from(t.truncated));

@@ -159,10 +159,7 @@ pub struct Poet<E, A> {
 }
 
 fn train_error(message: String) -> TrainError {
-    TrainError {
-        component: "poet".into(),
-        message,
-    }
+    TrainError::new("poet", message)
 }
 
 fn finite_box(space: &eatc_core::Space, what: &str) -> Result<(Vec<f32>, Vec<f32>), String> {
@@ -707,7 +704,13 @@ where
             Ok(flat_episode(env, agent, rng, None, &mut |_| {}))
         })
     }
+}
 
+impl<E, A> Persist for Poet<E, A>
+where
+    E: Perturbable + Restore + EnvParams,
+    A: Agent + Persist,
+{
     /// `poet.json` (θs, scores, archive, RNG, counters) and each agent in
     /// `agent-{i}/`, population order.
     fn save(&self, dir: &Path) -> Result<(), PersistError> {

@@ -271,10 +271,10 @@ where
         let task = match chosen {
             Some(t) if suite.contains(t) => t,
             Some(t) => {
-                return Err(TrainError {
-                    component: "teacher".into(),
-                    message: format!("chose task {t:?}, which is not in the suite"),
-                })
+                return Err(TrainError::new(
+                    "teacher",
+                    format!("chose task {t:?}, which is not in the suite"),
+                ))
             }
             None => {
                 let n = suite.len(Split::Train);

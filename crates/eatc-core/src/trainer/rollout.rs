@@ -178,6 +178,7 @@ pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 next_obs: &next_input,
                 terminated,
                 truncated,
+                goal,
             };
             agent.observe(&t);
             sink(&t);
@@ -260,6 +261,7 @@ fn relabel<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 next_obs: &next_input,
                 terminated,
                 truncated: !terminated && s.truncated,
+                goal: g,
             });
         }
     }

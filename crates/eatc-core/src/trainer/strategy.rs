@@ -9,8 +9,10 @@ use crate::{
 use serde::{de::DeserializeOwned, Serialize};
 use std::path::Path;
 
-/// A training method behind the common run loop.
-pub trait Strategy {
+/// A training method behind the common run loop. Its whole training state
+/// is written and read through [`Persist`] (under a folder the caller
+/// creates).
+pub trait Strategy: Persist {
     /// The trainer settings (budget, evaluation and checkpoint periods).
     fn config(&self) -> &TrainerConfig;
     /// Environment steps of training so far.
@@ -28,10 +30,6 @@ pub trait Strategy {
     fn evaluate(&mut self, tasks: usize) -> Result<EvalReport, TrainError>;
     /// Counters since the last call (and reset them).
     fn take_counters(&mut self) -> Counters;
-    /// Write the whole training state under `dir` (which exists).
-    fn save(&self, dir: &Path) -> Result<(), PersistError>;
-    /// Replace the whole training state by the one saved under `dir`.
-    fn load(&mut self, dir: &Path) -> Result<(), PersistError>;
 }
 
 /// Write `value` as JSON to `dir/name`.
@@ -67,7 +65,11 @@ pub fn load_json<T: DeserializeOwned>(dir: &Path, name: &str) -> Result<T, Persi
 }
 
 /// Save a component into the subdirectory `dir/name`.
-pub fn save_part(dir: &Path, name: &str, part: &dyn Persist) -> Result<(), PersistError> {
+pub fn save_part<T: Persist + ?Sized>(
+    dir: &Path,
+    name: &str,
+    part: &T,
+) -> Result<(), PersistError> {
     let sub = dir.join(name);
     std::fs::create_dir_all(&sub).map_err(|source| PersistError::Io {
         path: sub.display().to_string(),
@@ -77,7 +79,11 @@ pub fn save_part(dir: &Path, name: &str, part: &dyn Persist) -> Result<(), Persi
 }
 
 /// Load a component from the subdirectory `dir/name`.
-pub fn load_part(dir: &Path, name: &str, part: &mut dyn Persist) -> Result<(), PersistError> {
+pub fn load_part<T: Persist + ?Sized>(
+    dir: &Path,
+    name: &str,
+    part: &mut T,
+) -> Result<(), PersistError> {
     part.load(&dir.join(name))
 }
 
@@ -106,20 +112,24 @@ where
     fn take_counters(&mut self) -> Counters {
         Trainer::take_counters(self)
     }
-    /// `trainer.json` (the trainer's state) and one folder per component:
-    /// `agent/`, `planner/`, `envgen/` and, with a teacher, `teacher/`.
+}
+
+/// The trainer's checkpoint: `trainer.json` (its state) and one folder per
+/// component (`agent/`, `planner/`, `envgen/`, and `teacher/` when it has one).
+impl<E, A, P, G> Persist for Trainer<E, A, P, G>
+where
+    E: Perturbable + Restore,
+    A: Agent + Persist,
+    P: Planner + Persist,
+    G: EnvGenerator + Persist,
+{
     fn save(&self, dir: &Path) -> Result<(), PersistError> {
         save_json(dir, "trainer.json", self.state())?;
         save_part(dir, "agent", &self.agent)?;
         save_part(dir, "planner", &self.planner)?;
         save_part(dir, "envgen", &self.generator)?;
         if let Some(t) = &self.teacher {
-            let sub = dir.join("teacher");
-            std::fs::create_dir_all(&sub).map_err(|source| PersistError::Io {
-                path: sub.display().to_string(),
-                source,
-            })?;
-            t.save(&sub)?;
+            save_part(dir, "teacher", &**t)?;
         }
         Ok(())
     }
@@ -129,7 +139,7 @@ where
         load_part(dir, "planner", &mut self.planner)?;
         load_part(dir, "envgen", &mut self.generator)?;
         if let Some(t) = self.teacher.as_mut() {
-            t.load(&dir.join("teacher"))?;
+            load_part(dir, "teacher", &mut **t)?;
         }
         self.set_state(state);
         Ok(())

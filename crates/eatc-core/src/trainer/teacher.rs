@@ -5,8 +5,7 @@
 //! (ALP-GMM's learning progress). The trainer owns it as a boxed trait object,
 //! so adding a teacher adds no type parameter.
 
-use crate::{Agent, PersistError, Perturbation, Rng, Stats, TaskRef, TrainError, Transition};
-use std::path::Path;
+use crate::{Agent, Persist, Perturbation, Rng, Stats, TaskRef, TrainError, Transition};
 
 /// How one training episode went, as a teacher sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,8 +22,9 @@ pub struct EpisodeOutcome {
 
 /// A curriculum over tasks and environment parameters (see the module docs).
 /// Every method has a default that does nothing, so a teacher implements only
-/// the hooks it needs.
-pub trait Teacher<E: ?Sized> {
+/// the hooks it needs; its state is checkpointed through [`Persist`] (under
+/// `teacher/` of the trainer's checkpoint).
+pub trait Teacher<E: ?Sized>: Persist {
     /// The method's name (for errors and logs).
     fn name(&self) -> &'static str;
     /// Choose the next training task; `None` = uniform over the training split.
@@ -57,8 +57,4 @@ pub trait Teacher<E: ?Sized> {
         let _ = rng;
         Ok(Stats::default())
     }
-    /// Write the teacher's state under `dir` (which exists).
-    fn save(&self, dir: &Path) -> Result<(), PersistError>;
-    /// Replace the teacher's state by the one saved under `dir`.
-    fn load(&mut self, dir: &Path) -> Result<(), PersistError>;
 }
