@@ -59,9 +59,7 @@ impl ArmEnv {
 
 impl Perturbable for ArmEnv {
     fn params_snapshot(&self) -> Option<Vec<f32>> {
-        let mut theta = vec![0.0; self.param_space().flat_dim()];
-        self.params(&mut theta);
-        Some(theta)
+        Some(self.params_vec())
     }
     fn perturbation_space(&self) -> &Space {
         &self.perturbation_space

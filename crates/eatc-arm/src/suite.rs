@@ -18,16 +18,9 @@ use rand::Rng as _;
 /// Extra steps of the task generator before it gives up on the feasibility check.
 const MAX_TASK_ATTEMPTS: usize = 200;
 
-fn mix(mut x: u64) -> u64 {
-    // splitmix64 finaliser
-    x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    x ^ (x >> 31)
-}
-
+/// The seed of a tuple of integers (the arm's stream of `eatc_core::hash_seed`).
 pub(crate) fn hash_words(words: &[u64]) -> u64 {
-    words.iter().fold(0x5151_aaaa_u64, |h, w| mix(h ^ mix(*w)))
+    eatc_core::hash_seed(0x5151_aaaa, words)
 }
 
 fn split_id(s: Split) -> u64 {

@@ -266,6 +266,13 @@ pub trait EnvParams: Env {
     /// Set θ (clipped into bounds) on the current task. An infeasible θ is
     /// rejected and the environment is left unchanged.
     fn set_params(&mut self, theta: &[f32]) -> Perturbation;
+    /// The current θ as a new vector (what an environment that exposes θ
+    /// returns from [`Perturbable::params_snapshot`]).
+    fn params_vec(&self) -> Vec<f32> {
+        let mut theta = vec![0.0; self.param_space().flat_dim()];
+        self.params(&mut theta);
+        theta
+    }
     /// Bounds of the task parameters (start, object and goal positions) a
     /// curriculum may also control (ALP-GMM "control all", paper Table 11), or
     /// `None` when the environment does not expose them. Default: `None`.

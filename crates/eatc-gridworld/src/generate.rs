@@ -14,19 +14,9 @@ use rand::Rng as _;
 
 const ATTEMPTS: usize = 1000;
 
-/// SplitMix64 finaliser.
-fn splitmix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// Hash a tuple of integers into one seed.
 pub(crate) fn mix(parts: &[u64]) -> u64 {
-    parts
-        .iter()
-        .fold(0x4752_4944_574F_524C, |h, p| splitmix(h ^ splitmix(*p)))
+    eatc_core::hash_seed(0x4752_4944_574F_524C, parts)
 }
 
 /// A layout: border and interior walls plus the movable obstacles.

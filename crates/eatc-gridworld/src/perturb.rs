@@ -72,9 +72,7 @@ impl GridEnv {
 
 impl Perturbable for GridEnv {
     fn params_snapshot(&self) -> Option<Vec<f32>> {
-        let mut theta = vec![0.0; self.param_space().flat_dim()];
-        self.params(&mut theta);
-        Some(theta)
+        Some(self.params_vec())
     }
     fn perturbation_space(&self) -> &Space {
         &PERTURBATION_SPACE

@@ -71,9 +71,7 @@ fn eq5_bound(beta: f32, k: usize) -> f32 {
 
 impl Perturbable for PusherEnv {
     fn params_snapshot(&self) -> Option<Vec<f32>> {
-        let mut theta = vec![0.0; self.param_space().flat_dim()];
-        self.params(&mut theta);
-        Some(theta)
+        Some(self.params_vec())
     }
     fn perturbation_space(&self) -> &Space {
         &self.perturbation_space

@@ -15,7 +15,7 @@ use crate::feasibility::Feasibility;
 use crate::geometry::{table3, Theta};
 use crate::placement::placement_valid;
 use crate::PusherError;
-use eatc_core::{rng_from_seed, Rng, Split};
+use eatc_core::{rng_from_seed, splitmix64, Rng, Split};
 use rand::Rng as _;
 
 pub use crate::placement::{robot_clear_of_box, Task, CLEARANCE};
@@ -24,15 +24,8 @@ const LAYOUT_ATTEMPTS: usize = 1000;
 const TASK_ATTEMPTS: usize = 10_000;
 const PROBE_ATTEMPTS: usize = 200;
 
-fn mix(mut z: u64) -> u64 {
-    // splitmix64 finaliser
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
 fn stream(seed: u64, tag: u64, a: u64, b: u64) -> Rng {
+    let mix = splitmix64;
     rng_from_seed(mix(
         mix(mix(seed ^ mix(tag)) ^ a) ^ b.wrapping_mul(0x2545_f491_4f6c_dd1d)
     ))

@@ -9,6 +9,53 @@ use crate::RlError;
 /// `eatc-core`'s, so the learners plug into the trainer's traits directly.
 pub use eatc_core::ActMode;
 
+/// The accessors both SAC learners have alike (`alpha`, `target_entropy`,
+/// `env_steps`, `updates`, `replay`, `learning_started`, `stores`), expanded
+/// inside `impl $ty`: the fields they read have the same names in both.
+macro_rules! sac_accessors {
+    ($ty:ident) => {
+        /// The current entropy coefficient α.
+        pub fn alpha(&self) -> f32 {
+            self.log_alpha.exp()
+        }
+        /// The target entropy H̄ in use.
+        pub fn target_entropy(&self) -> f32 {
+            self.target_entropy
+        }
+        /// Environment steps stored so far.
+        pub fn env_steps(&self) -> u64 {
+            self.env_steps
+        }
+        /// Gradient updates done so far.
+        pub fn updates(&self) -> u64 {
+            self.updates
+        }
+        /// The replay buffer.
+        pub fn replay(&self) -> &ReplayBuffer {
+            &self.replay
+        }
+        /// Whether warm-up is over (`env_steps >= learning_starts` and a
+        /// transition stored): `act` uses the policy and
+        #[doc = concat!("[`", stringify!($ty), "::update`]")]
+        /// should be called.
+        pub fn learning_started(&self) -> bool {
+            self.env_steps >= self.config.learning_starts as u64 && !self.replay.is_empty()
+        }
+        /// Parameters of the actor, the critics and the target critics (for
+        /// inspection and tests).
+        pub fn stores(&self) -> [&ParamStore; 5] {
+            [
+                &self.actor.store,
+                &self.critics[0].store,
+                &self.critics[1].store,
+                &self.targets[0].store,
+                &self.targets[1].store,
+            ]
+        }
+    };
+}
+pub(crate) use sac_accessors;
+
 /// Run two closures, side by side on the two [`Lanes`] when given, else one
 /// after the other. The results do not depend on which.
 pub(crate) fn join<A, B, RA, RB>(par: Option<&Lanes>, a: A, b: B) -> (RA, RB)

@@ -226,43 +226,10 @@ impl DiscreteSac {
     pub fn obs_dim(&self) -> usize {
         self.obs_dim
     }
-    /// Current α.
-    pub fn alpha(&self) -> f32 {
-        self.log_alpha.exp()
-    }
-    /// Target entropy in use.
-    pub fn target_entropy(&self) -> f32 {
-        self.target_entropy
-    }
-    /// Environment steps stored.
-    pub fn env_steps(&self) -> u64 {
-        self.env_steps
-    }
-    /// Gradient updates done.
-    pub fn updates(&self) -> u64 {
-        self.updates
-    }
-    /// The replay buffer.
-    pub fn replay(&self) -> &ReplayBuffer {
-        &self.replay
-    }
+    crate::common::sac_accessors!(DiscreteSac);
     /// Mutable replay buffer.
     pub fn replay_mut(&mut self) -> &mut ReplayBuffer {
         &mut self.replay
-    }
-    /// Whether warm-up is over.
-    pub fn learning_started(&self) -> bool {
-        self.env_steps >= self.config.learning_starts as u64 && !self.replay.is_empty()
-    }
-    /// Actor, critics, target critics.
-    pub fn stores(&self) -> [&ParamStore; 5] {
-        [
-            &self.actor.store,
-            &self.critics[0].store,
-            &self.critics[1].store,
-            &self.targets[0].store,
-            &self.targets[1].store,
-        ]
     }
     /// The policy's probabilities for one observation.
     pub fn probs(&mut self, obs: &[f32], out: &mut [f32]) {

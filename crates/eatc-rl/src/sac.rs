@@ -387,48 +387,12 @@ impl Sac {
     pub fn action_dim(&self) -> usize {
         self.act_dim
     }
-    /// The current entropy coefficient α.
-    pub fn alpha(&self) -> f32 {
-        self.log_alpha.exp()
-    }
-    /// The target entropy H̄ in use.
-    pub fn target_entropy(&self) -> f32 {
-        self.target_entropy
-    }
-    /// Environment steps stored so far.
-    pub fn env_steps(&self) -> u64 {
-        self.env_steps
-    }
-    /// Gradient updates done so far.
-    pub fn updates(&self) -> u64 {
-        self.updates
-    }
-    /// The replay buffer.
-    pub fn replay(&self) -> &ReplayBuffer {
-        &self.replay
-    }
+    crate::common::sac_accessors!(Sac);
     /// Mutable access to the replay buffer (relabelling, pre-filling). Rows
     /// pushed directly hold the action *normalised* to `[−1, 1]` (what
     /// [`Sac::store`] writes) and do not count as environment steps.
     pub fn replay_mut(&mut self) -> &mut ReplayBuffer {
         &mut self.replay
-    }
-    /// Whether warm-up is over (`env_steps >= learning_starts`): `act` uses
-    /// the policy and [`Sac::update`] should be called.
-    pub fn learning_started(&self) -> bool {
-        self.env_steps >= self.config.learning_starts as u64 && !self.replay.is_empty()
-    }
-
-    /// Parameters of the actor, the critics and the target critics (for
-    /// inspection and tests).
-    pub fn stores(&self) -> [&ParamStore; 5] {
-        [
-            &self.actor.store,
-            &self.critics[0].store,
-            &self.critics[1].store,
-            &self.targets[0].store,
-            &self.targets[1].store,
-        ]
     }
 
     /// Mutable parameter stores in the order of [`Sac::stores`].
