@@ -114,8 +114,8 @@ struct TrainArgs {
     /// Registered environment name (see `eatc envs`); required unless --resume.
     #[arg(long, value_parser = parse_env)]
     env: Option<EnvName>,
-    /// Method: eatc, no-eg, no-planner or sac (paper Table 2 ablations).
-    #[arg(long, value_parser = parse_method)]
+    /// Method (see the README's "Methods"); one of `Method::ALL`.
+    #[arg(long, value_parser = parse_method, help = method_help())]
     method: Option<eatc_core::trainer::Method>,
     /// Size preset: smoke (seconds), small (minutes), paper (the paper's budgets).
     #[arg(long, value_enum, default_value = "small")]
@@ -203,6 +203,18 @@ fn parse_env(s: &str) -> Result<EnvName, String> {
 
 fn parse_method(s: &str) -> Result<eatc_core::trainer::Method, String> {
     s.parse()
+}
+
+/// `--method`'s help: every name of `Method::ALL` (the list `xtask` reads too).
+fn method_help() -> String {
+    let names: Vec<&str> = eatc_core::trainer::Method::ALL
+        .iter()
+        .map(|m| m.name())
+        .collect();
+    format!(
+        "Method: {} (default: the config's trainer.method, eatc)",
+        names.join(", ")
+    )
 }
 
 fn parse_seed(s: &str) -> Result<u64, String> {

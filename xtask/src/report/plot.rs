@@ -3,7 +3,7 @@
 
 use super::stats::{CurvePoint, Stat};
 use super::table::Table;
-use crate::spec::{method_label, BASELINE_METHODS, CORE_METHODS};
+use crate::spec::{all_methods, method_label};
 use anyhow::{anyhow, Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -51,9 +51,8 @@ pub(super) fn method_color(m: &str) -> RGBColor {
         RGBColor(0, 0, 0),
         RGBColor(255, 187, 120),
     ];
-    let i = CORE_METHODS
+    let i = all_methods()
         .iter()
-        .chain(BASELINE_METHODS)
         .position(|x| *x == m)
         .unwrap_or(PALETTE.len() - 1);
     PALETTE[i % PALETTE.len()]

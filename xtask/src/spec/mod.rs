@@ -13,7 +13,7 @@ mod names;
 mod report_schema;
 mod sweep_file;
 
-pub use names::{benchmark_label, method_label, BASELINE_METHODS, CORE_METHODS};
+pub use names::{all_methods, benchmark_label, method_label};
 pub use report_schema::{Column, CurveSpec, Source, StepPoints, TableKind, TableSpec};
 pub use sweep_file::{RunSpec, Sweep};
 

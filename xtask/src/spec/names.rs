@@ -2,6 +2,7 @@
 //! their display labels, and the check that a list uses only known names.
 
 use anyhow::{bail, Result};
+use eatc_core::trainer::Method;
 
 /// Benchmarks the `eatc` binary knows (`eatc train --env`).
 pub const BENCHMARKS: &[&str] = &[
@@ -12,47 +13,33 @@ pub const BENCHMARKS: &[&str] = &[
     "arm",
 ];
 
-/// EAT-C and its ablations of paper Table 2 (switches of `eatc-core`'s
-/// trainer).
-pub const CORE_METHODS: &[&str] = &["eatc", "no-eg", "no-planner", "sac"];
-
-/// The paper's baselines and the EAT-C variants built with a baseline's part
-/// (`eatc-baselines`); with [`CORE_METHODS`], every `eatc train --method`.
-pub const BASELINE_METHODS: &[&str] = &[
-    "alp-gmm",
-    "poet",
-    "ecological",
-    "hrl",
-    "vds",
-    "sgt-pg",
-    "eatc-eg-poet",
-    "alp-gmm-all",
-];
-
 /// Presets of `eatc train --preset`.
 pub const PRESETS: &[&str] = &["smoke", "small", "medium", "paper"];
 
-/// Whether `m` is a method name a sweep file may use.
+/// Whether `m` is a method name a sweep file may use: one of
+/// `eatc_core::trainer::Method::ALL`, the list `eatc train --method` accepts.
 pub fn known_method(m: &str) -> bool {
-    CORE_METHODS.contains(&m) || BASELINE_METHODS.contains(&m)
+    m.parse::<Method>().is_ok()
 }
 
-/// The paper's display name of a method.
+/// The paper's display name of a method (`m` itself when unknown).
 pub fn method_label(m: &str) -> String {
-    match m {
-        "eatc" => "EAT-C",
-        "no-eg" => "EAT-C (no EG)",
-        "no-planner" => "EAT-C (no Planner)",
-        "sac" => "SAC",
-        "alp-gmm" => "ALP-GMM",
-        "poet" => "POET",
-        "ecological" => "Ecological RL",
-        "hrl" => "Hierarchical RL",
-        "vds" => "VDS",
-        "sgt-pg" => "SGT-PG",
-        "eatc-eg-poet" => "EAT-C (EG → POET)",
-        "alp-gmm-all" => "ALP-GMM (control all)",
-        other => other,
+    let Ok(method) = m.parse::<Method>() else {
+        return m.to_string();
+    };
+    match method {
+        Method::Eatc => "EAT-C",
+        Method::NoEg => "EAT-C (no EG)",
+        Method::NoPlanner => "EAT-C (no Planner)",
+        Method::Sac => "SAC",
+        Method::AlpGmm => "ALP-GMM",
+        Method::Poet => "POET",
+        Method::Ecological => "Ecological RL",
+        Method::Hrl => "Hierarchical RL",
+        Method::Vds => "VDS",
+        Method::SgtPg => "SGT-PG",
+        Method::EatcEgPoet => "EAT-C (EG → POET)",
+        Method::AlpGmmAll => "ALP-GMM (control all)",
     }
     .to_string()
 }
@@ -70,12 +57,9 @@ pub fn benchmark_label(b: &str) -> String {
     .to_string()
 }
 
-pub(super) fn all_methods() -> Vec<&'static str> {
-    CORE_METHODS
-        .iter()
-        .chain(BASELINE_METHODS)
-        .copied()
-        .collect()
+/// Every method name, in `Method::ALL`'s order.
+pub fn all_methods() -> Vec<&'static str> {
+    Method::ALL.iter().map(|m| m.name()).collect()
 }
 
 pub(super) fn check_names(
