@@ -219,8 +219,7 @@ pub fn tensorboard_scalars(row: &Map<String, Value>) -> Vec<(&str, f32)> {
 pub fn save_checkpoint<S: Strategy + ?Sized>(dir: &RunDir, tr: &S, ls: &LoopState) -> Result<()> {
     dir.save_checkpoint(|ck| {
         std::fs::write(ck.join("loop.json"), serde_json::to_string(ls)?)?;
-        tr.save(ck)
-            .map_err(|e| anyhow!("saving the checkpoint: {e}"))?;
+        tr.save(ck).context("saving the checkpoint")?;
         Ok(())
     })?;
     Ok(())
@@ -234,8 +233,7 @@ pub fn load_checkpoint<S: Strategy + ?Sized>(ck: &Path, tr: &mut S) -> Result<Lo
         .with_context(|| format!("reading checkpoint file {}", p.display()))?;
     let ls: LoopState = serde_json::from_str(&text)
         .map_err(|e| anyhow!("checkpoint file {} is corrupt: {e}", p.display()))?;
-    tr.load(ck)
-        .map_err(|e| anyhow!("loading the checkpoint: {e}"))?;
+    tr.load(ck).context("loading the checkpoint")?;
     Ok(ls)
 }
 
@@ -284,9 +282,7 @@ pub fn run<S: Strategy + ?Sized>(
     loop {
         let wall = ls.wall_time + t0.elapsed().as_secs_f64();
         if tr.env_steps() >= ls.next_eval || tr.done() {
-            eval = tr
-                .evaluate(cfg.eval_tasks)
-                .map_err(|e| anyhow!("evaluation failed: {e}"))?;
+            eval = tr.evaluate(cfg.eval_tasks).context("evaluation failed")?;
             let counters = tr.take_counters();
             let sps = (tr.env_steps() - last.0) as f64 / (wall - last.1).max(1e-9);
             last = (tr.env_steps(), wall);
@@ -328,8 +324,12 @@ pub fn run<S: Strategy + ?Sized>(
             }
             .into());
         }
-        tr.train_task()
-            .map_err(|e| anyhow!("training failed at env step {}: {e}", tr.env_steps()))?;
+        if let Err(e) = tr.train_task() {
+            let step = tr.env_steps();
+            return Err(
+                anyhow::Error::new(e).context(format!("training failed at env step {step}"))
+            );
+        }
         pb.set_position(tr.env_steps().min(cfg.total_env_steps));
     }
     pb.finish_and_clear();

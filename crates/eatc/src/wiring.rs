@@ -266,8 +266,7 @@ where
             })?;
             train::load_checkpoint(&ck, tr)?;
             Ok(Outcome::Evaluated(
-                tr.evaluate(tasks)
-                    .map_err(|e| anyhow!("evaluation failed: {e}"))?,
+                tr.evaluate(tasks).context("evaluation failed")?,
             ))
         }
     }
