@@ -19,7 +19,7 @@ use crate::geometry::{point_box_distance, table3, Theta};
 use crate::observation::{
     nearest_obstacles, write_perturbation_obs, NEAREST, PERTURBATION_OBS_DIM,
 };
-use crate::suite::{robot_clear_of_box, CLEARANCE};
+use crate::placement::{robot_clear_of_box, CLEARANCE};
 use crate::world::OBJECT_RADIUS;
 use crate::PusherEnv;
 use eatc_core::{EnvParams, Perturbable, Perturbation, Space};
@@ -71,9 +71,7 @@ fn eq5_bound(beta: f32, k: usize) -> f32 {
 
 impl Perturbable for PusherEnv {
     fn params_snapshot(&self) -> Option<Vec<f32>> {
-        let mut theta = vec![0.0; self.param_space().flat_dim()];
-        self.params(&mut theta);
-        Some(theta)
+        Some(self.params_vec())
     }
     fn perturbation_space(&self) -> &Space {
         &self.perturbation_space
