@@ -376,7 +376,12 @@ pub(crate) fn load_replay(
     cursor: ReplayCursor,
     buf: &mut ReplayBuffer,
 ) -> Result<(), RlError> {
-    if cursor.len > buf.capacity() || cursor.pos >= buf.capacity().max(1) {
+    // a ring that is not full has been written in order: `pos == len`
+    let unfilled_out_of_order = cursor.len < buf.capacity() && cursor.pos != cursor.len;
+    if cursor.len > buf.capacity()
+        || cursor.pos >= buf.capacity().max(1)
+        || unfilled_out_of_order
+    {
         return Err(RlError::ckpt(
             path,
             format!(
@@ -412,7 +417,7 @@ mod tests {
     fn replay_round_trips_and_bad_files_are_named_errors() {
         let dir = std::env::temp_dir().join(format!("eatc-rl-ckpt-{}", std::process::id()));
         create_dir(&dir).unwrap();
-        let mut buf = ReplayBuffer::new(5, 2, 1, 1);
+        let mut buf = ReplayBuffer::new(5, 2, 1, 1).unwrap();
         for k in 0..7 {
             let x = k as f32;
             buf.push(&Transition {
@@ -427,11 +432,11 @@ mod tests {
         }
         let path = dir.join("replay.safetensors");
         let cur = save_replay(&path, &buf).unwrap();
-        let mut back = ReplayBuffer::new(5, 2, 1, 1);
+        let mut back = ReplayBuffer::new(5, 2, 1, 1).unwrap();
         load_replay(&path, cur, &mut back).unwrap();
         assert_eq!(back, buf);
         // Mismatched dimensions name the tensor.
-        let mut other = ReplayBuffer::new(5, 3, 1, 1);
+        let mut other = ReplayBuffer::new(5, 3, 1, 1).unwrap();
         let e = load_replay(&path, cur, &mut other).unwrap_err().to_string();
         assert!(e.contains("obs") && e.contains("replay.safetensors"), "{e}");
         // A truncated file is an error, not a panic.

@@ -175,7 +175,7 @@ impl DiscreteSac {
         let log_alpha = match config.entropy_coef {
             EntropyCoef::Auto { initial } | EntropyCoef::Fixed(initial) => initial.ln(),
         };
-        let replay = ReplayBuffer::new(config.buffer_capacity, obs_dim, 1, goal_dim);
+        let replay = ReplayBuffer::new(config.buffer_capacity, obs_dim, 1, goal_dim)?;
         let b = config.batch_size;
         Ok(DiscreteSac {
             obs_dim,

@@ -44,6 +44,24 @@ pub enum RlError {
         /// Why it is invalid.
         reason: &'static str,
     },
+    /// The replay buffer's arrays cannot be allocated: over
+    /// [`MAX_REPLAY_BYTES`](crate::replay::MAX_REPLAY_BYTES), or refused by
+    /// the allocator. The message starts with the config key
+    /// (`buffer_capacity = …`) so a caller can prefix the section.
+    #[error(
+        "buffer_capacity = {capacity}: the replay buffer of {capacity} transitions × \
+         {row_floats} floats needs {bytes} bytes, {reason}"
+    )]
+    ReplayTooLarge {
+        /// The requested capacity (transitions).
+        capacity: usize,
+        /// Floats per transition (`2 × obs + action + goal + 3`).
+        row_floats: usize,
+        /// Bytes the arrays would need.
+        bytes: u128,
+        /// Why they cannot be allocated.
+        reason: &'static str,
+    },
     /// Reading or writing a file failed.
     #[error("I/O error on `{path}`: {source}")]
     Io {

@@ -2,9 +2,19 @@
 //! arrays.
 //!
 //! Every field lives in one contiguous array of `capacity × dim` floats,
-//! allocated once in [`ReplayBuffer::new`]; [`ReplayBuffer::push`] copies into
-//! the ring and [`ReplayBuffer::sample_into`] gathers uniformly sampled rows
-//! into a caller-owned, reusable [`Batch`]. Neither allocates.
+//! reserved once in [`ReplayBuffer::new`]; [`ReplayBuffer::push`] appends
+//! into the reservation until the ring is full, then overwrites the oldest
+//! row, and [`ReplayBuffer::sample_into`] gathers uniformly sampled rows into
+//! a caller-owned, reusable [`Batch`]. Neither allocates.
+//!
+//! ## Memory
+//! The reservation is address space: the OS commits a page when a push
+//! first writes it, so a buffer uses memory in proportion to the rows it
+//! holds. [`ReplayBuffer::new`] refuses a buffer whose arrays would exceed
+//! [`MAX_REPLAY_BYTES`] (or overflow `usize`) and turns an allocator refusal
+//! into [`RlError::ReplayTooLarge`], so an oversized `buffer_capacity` is an
+//! error naming the capacity, the row width and the bytes, never an
+//! allocation abort.
 //!
 //! ## Terminal, truncated and the final observation
 //! Each transition keeps its *own* `next_obs` (the buffer does not infer it
@@ -17,6 +27,28 @@
 use crate::error::RlError;
 use eatc_core::Rng;
 use rand::Rng as _;
+
+/// The largest replay buffer [`ReplayBuffer::new`] accepts, in bytes of its
+/// arrays: 64 GiB (the paper's 1e6 gridworld transitions take about 2.7 GB).
+pub const MAX_REPLAY_BYTES: u64 = 64 << 30;
+
+/// Floats stored per transition: `obs` and `next_obs`, the action, the goal,
+/// reward, terminated and truncated.
+fn row_floats(obs_dim: usize, action_dim: usize, goal_dim: usize) -> Option<usize> {
+    obs_dim
+        .checked_mul(2)?
+        .checked_add(action_dim)?
+        .checked_add(goal_dim)?
+        .checked_add(3)
+}
+
+/// An empty vector with room for exactly `n` floats, or `None` when the
+/// allocator refuses.
+fn reserve(n: usize) -> Option<Vec<f32>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).ok()?;
+    Some(v)
+}
 
 /// One transition as the caller hands it to [`ReplayBuffer::push`].
 ///
@@ -109,27 +141,51 @@ pub struct ReplayBuffer {
 }
 
 impl ReplayBuffer {
-    /// Allocate a buffer of `capacity` transitions. The arrays are zeroed
-    /// lazily by the OS, so a large capacity costs address space, not
-    /// memory, until it fills. Panics on `capacity == 0`.
-    pub fn new(capacity: usize, obs_dim: usize, action_dim: usize, goal_dim: usize) -> Self {
+    /// Reserve a buffer of `capacity` transitions. The reservation costs
+    /// address space, not memory, until the ring fills (see the module
+    /// docs). Errors with [`RlError::ReplayTooLarge`] when the arrays would
+    /// exceed [`MAX_REPLAY_BYTES`] or the allocator refuses them. Panics on
+    /// `capacity == 0` (the configs reject it first).
+    pub fn new(
+        capacity: usize,
+        obs_dim: usize,
+        action_dim: usize,
+        goal_dim: usize,
+    ) -> Result<Self, RlError> {
         assert!(capacity > 0, "ReplayBuffer: capacity must be > 0");
-        ReplayBuffer {
+        let row = row_floats(obs_dim, action_dim, goal_dim).unwrap_or(usize::MAX);
+        let bytes = (capacity as u128) * (row as u128) * 4;
+        let too_large = |reason| RlError::ReplayTooLarge {
             capacity,
-            obs_dim,
-            action_dim,
-            goal_dim,
-            pos: 0,
-            len: 0,
-            pushed: 0,
-            obs: vec![0.0; capacity * obs_dim],
-            actions: vec![0.0; capacity * action_dim],
-            rewards: vec![0.0; capacity],
-            next_obs: vec![0.0; capacity * obs_dim],
-            terminated: vec![0.0; capacity],
-            truncated: vec![0.0; capacity],
-            goals: vec![0.0; capacity * goal_dim],
+            row_floats: row,
+            bytes,
+            reason,
+        };
+        if bytes > u128::from(MAX_REPLAY_BYTES) || bytes > usize::MAX as u128 {
+            return Err(too_large(
+                "over the limit of 68719476736 bytes (64 GiB, eatc_rl::replay::MAX_REPLAY_BYTES)",
+            ));
         }
+        // `bytes` fits `usize`, so none of these products overflows
+        let arrays = (|| {
+            Some(ReplayBuffer {
+                capacity,
+                obs_dim,
+                action_dim,
+                goal_dim,
+                pos: 0,
+                len: 0,
+                pushed: 0,
+                obs: reserve(capacity * obs_dim)?,
+                actions: reserve(capacity * action_dim)?,
+                rewards: reserve(capacity)?,
+                next_obs: reserve(capacity * obs_dim)?,
+                terminated: reserve(capacity)?,
+                truncated: reserve(capacity)?,
+                goals: reserve(capacity * goal_dim)?,
+            })
+        })();
+        arrays.ok_or_else(|| too_large("the allocator could not reserve them"))
     }
 
     /// Maximum number of transitions held.
@@ -188,13 +244,26 @@ impl ReplayBuffer {
         );
         let i = self.pos;
         let (o, a, g) = (self.obs_dim, self.action_dim, self.goal_dim);
-        self.obs[i * o..(i + 1) * o].copy_from_slice(t.obs);
-        self.next_obs[i * o..(i + 1) * o].copy_from_slice(t.next_obs);
-        self.actions[i * a..(i + 1) * a].copy_from_slice(t.action);
-        self.goals[i * g..(i + 1) * g].copy_from_slice(t.goal);
-        self.rewards[i] = t.reward;
-        self.terminated[i] = f32::from(u8::from(t.terminated));
-        self.truncated[i] = f32::from(u8::from(t.truncated));
+        let terminated = f32::from(u8::from(t.terminated));
+        let truncated = f32::from(u8::from(t.truncated));
+        if self.len < self.capacity {
+            // filling: append into the reservation (`pos == len` until full)
+            self.obs.extend_from_slice(t.obs);
+            self.next_obs.extend_from_slice(t.next_obs);
+            self.actions.extend_from_slice(t.action);
+            self.goals.extend_from_slice(t.goal);
+            self.rewards.push(t.reward);
+            self.terminated.push(terminated);
+            self.truncated.push(truncated);
+        } else {
+            self.obs[i * o..(i + 1) * o].copy_from_slice(t.obs);
+            self.next_obs[i * o..(i + 1) * o].copy_from_slice(t.next_obs);
+            self.actions[i * a..(i + 1) * a].copy_from_slice(t.action);
+            self.goals[i * g..(i + 1) * g].copy_from_slice(t.goal);
+            self.rewards[i] = t.reward;
+            self.terminated[i] = terminated;
+            self.truncated[i] = truncated;
+        }
         self.pos = (self.pos + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
         self.pushed += 1;
@@ -285,13 +354,21 @@ impl ReplayBuffer {
         mut fill: impl FnMut(&'static str) -> Vec<f32>,
     ) {
         let (o, a, g) = (self.obs_dim, self.action_dim, self.goal_dim);
-        self.obs[..len * o].copy_from_slice(&fill("obs"));
-        self.actions[..len * a].copy_from_slice(&fill("actions"));
-        self.rewards[..len].copy_from_slice(&fill("rewards"));
-        self.next_obs[..len * o].copy_from_slice(&fill("next_obs"));
-        self.terminated[..len].copy_from_slice(&fill("terminated"));
-        self.truncated[..len].copy_from_slice(&fill("truncated"));
-        self.goals[..len * g].copy_from_slice(&fill("goals"));
+        for (array, name, width) in [
+            (&mut self.obs, "obs", o),
+            (&mut self.actions, "actions", a),
+            (&mut self.rewards, "rewards", 1),
+            (&mut self.next_obs, "next_obs", o),
+            (&mut self.terminated, "terminated", 1),
+            (&mut self.truncated, "truncated", 1),
+            (&mut self.goals, "goals", g),
+        ] {
+            let rows = fill(name);
+            assert_eq!(rows.len(), len * width, "ReplayBuffer::restore: {name}");
+            // the reservation is kept: clearing does not free it
+            array.clear();
+            array.extend_from_slice(&rows);
+        }
         self.pos = pos;
         self.len = len;
         self.pushed = pushed;
@@ -338,7 +415,7 @@ mod tests {
 
     #[test]
     fn ring_overwrites_oldest() {
-        let mut buf = ReplayBuffer::new(4, 2, 1, 1);
+        let mut buf = ReplayBuffer::new(4, 2, 1, 1).unwrap();
         push_n(&mut buf, 6);
         assert_eq!(buf.len(), 4);
         assert_eq!(buf.pushed(), 6);
@@ -350,7 +427,7 @@ mod tests {
 
     #[test]
     fn terminal_and_truncation_flags_and_final_obs_are_kept() {
-        let mut buf = ReplayBuffer::new(8, 2, 1, 1);
+        let mut buf = ReplayBuffer::new(8, 2, 1, 1).unwrap();
         push_n(&mut buf, 3);
         let t0 = buf.get(0);
         assert!(t0.terminated && !t0.truncated);
@@ -370,7 +447,7 @@ mod tests {
 
     #[test]
     fn sampling_is_uniform_and_in_range() {
-        let mut buf = ReplayBuffer::new(10, 2, 1, 1);
+        let mut buf = ReplayBuffer::new(10, 2, 1, 1).unwrap();
         push_n(&mut buf, 5);
         let mut rng = eatc_core::rng_from_seed(3);
         let mut batch = buf.new_batch(5000);
@@ -389,12 +466,47 @@ mod tests {
 
     #[test]
     fn empty_buffer_sampling_is_an_error() {
-        let buf = ReplayBuffer::new(4, 1, 1, 0);
+        let buf = ReplayBuffer::new(4, 1, 1, 0).unwrap();
         let mut rng = eatc_core::rng_from_seed(0);
         let mut batch = buf.new_batch(2);
         assert!(matches!(
             buf.sample_into(&mut rng, &mut batch),
             Err(RlError::EmptyBuffer)
         ));
+    }
+
+    #[test]
+    fn a_buffer_over_the_byte_limit_is_an_error_naming_capacity_and_bytes() {
+        // a capacity the configs accept (1e8) times a wide observation
+        let e = ReplayBuffer::new(100_000_000, 5_000, 1, 0).unwrap_err();
+        assert!(matches!(e, RlError::ReplayTooLarge { .. }), "{e:?}");
+        let e = e.to_string();
+        assert!(e.contains("buffer_capacity = 100000000"), "{e}");
+        assert!(e.contains("10004 floats"), "{e}");
+        assert!(e.contains("4001600000000 bytes"), "{e}");
+        // row widths whose product overflows usize are the same error
+        let e = ReplayBuffer::new(usize::MAX / 2, usize::MAX / 2, 1, 0).unwrap_err();
+        assert!(matches!(e, RlError::ReplayTooLarge { .. }), "{e:?}");
+    }
+
+    #[test]
+    fn a_large_buffer_reserves_address_space_not_memory() {
+        // 1e6 transitions of 100 floats: 0.8 GB reserved, and only the
+        // rows pushed are written
+        let mut buf = ReplayBuffer::new(1_000_000, 100, 1, 0).unwrap();
+        for k in 0..3 {
+            let row = vec![k as f32; 100];
+            buf.push(&Transition {
+                obs: &row,
+                action: &[1.0],
+                reward: k as f32,
+                next_obs: &row,
+                terminated: false,
+                truncated: false,
+                goal: &[],
+            });
+        }
+        assert_eq!((buf.len(), buf.get(2).obs[0]), (3, 2.0));
+        assert_eq!(buf.arrays()[0].2.len(), 3 * 100);
     }
 }

@@ -332,7 +332,7 @@ impl Sac {
             EntropyCoef::Auto { initial } | EntropyCoef::Fixed(initial) => initial.ln(),
         };
         let target_entropy = config.target_entropy.unwrap_or(-(act_dim as f32));
-        let replay = ReplayBuffer::new(config.buffer_capacity, obs_dim, act_dim, goal_dim);
+        let replay = ReplayBuffer::new(config.buffer_capacity, obs_dim, act_dim, goal_dim)?;
         let b = config.batch_size;
         let batch = replay.new_batch(b);
         let pool = make_pool(config.threads)?;

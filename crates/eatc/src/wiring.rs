@@ -78,7 +78,7 @@ pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
             let input = agent_input_dim(&env);
             let make = move |rng: &mut eatc_core::Rng| {
                 DiscreteSac::new(sac_cfg.clone(), input, n, 0, rng)
-                    .map_err(|e| format!("building the discrete SAC agent: {e}"))
+                    .map_err(|e| agent_error("discrete_sac", "the discrete SAC agent", &e))
             };
             go(env, make, cfg, &mut rng, job)
         }
@@ -116,6 +116,15 @@ fn population_memory(cfg: &RunConfig) -> RunConfig {
     cfg
 }
 
+/// The message of an error building an agent: a replay buffer too large
+/// for memory names its config key (`sac.buffer_capacity = …`).
+fn agent_error(section: &str, what: &str, e: &eatc_rl::RlError) -> String {
+    match e {
+        eatc_rl::RlError::ReplayTooLarge { .. } => format!("{section}.{e}"),
+        _ => format!("building {what}: {e}"),
+    }
+}
+
 /// A continuous-action environment: SAC agent.
 fn continuous<E: Perturbable + Restore + EnvParams + 'static>(
     env: E,
@@ -128,7 +137,7 @@ fn continuous<E: Perturbable + Restore + EnvParams + 'static>(
     let sac = cfg.sac.clone();
     let make = move |rng: &mut eatc_core::Rng| {
         Sac::new(sac.clone(), input, &action, 0, rng)
-            .map_err(|e| format!("building the SAC agent: {e}"))
+            .map_err(|e| agent_error("sac", "the SAC agent", &e))
     };
     go(env, make, cfg, rng, job)
 }
