@@ -163,3 +163,28 @@ def test_infeasible_params_are_rejected():
             assert np.array_equal(env.params(), before)
         before = env.params()
     assert refused > 0
+
+
+@pytest.mark.parametrize("name", list(SMALL))
+def test_dict_observations_are_goal_conditioned(name):
+    env = make(name, dict_obs=True)
+    check_env(env.unwrapped)
+    space = env.observation_space
+    assert isinstance(space, gym.spaces.Dict)
+    assert set(space.spaces) == {"observation", "achieved_goal", "desired_goal"}
+    flat = make(name)
+    obs, info = env.reset(seed=2)
+    flat_obs, _ = flat.reset(seed=2)
+    env.action_space.seed(5)
+    for _ in range(10):
+        assert space.contains(obs)
+        np.testing.assert_array_equal(obs["observation"], flat_obs)
+        np.testing.assert_array_equal(obs["achieved_goal"], info["achieved_goal"])
+        np.testing.assert_array_equal(obs["desired_goal"], info["desired_goal"])
+        a = env.action_space.sample()
+        obs, _, term, trunc, info = env.step(a)
+        flat_obs, *_ = flat.step(a)
+        if term or trunc:
+            break
+    with pytest.raises(ValueError, match="dict_obs"):
+        make(name, dict_obs="yes")

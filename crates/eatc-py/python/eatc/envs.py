@@ -22,6 +22,14 @@ class EatcEnv(gym.Env):
             (``GridConfig``, ``PusherConfig``, ``ArmConfig``), e.g.
             ``{"seed": 3, "train_envs": 20}``; unknown fields are an error.
         render_width: width in pixels of rendered frames.
+        dict_obs: ``True`` gives gymnasium-robotics' goal-conditioned
+            observations: a dict ``{"observation", "achieved_goal",
+            "desired_goal"}`` (the flat observation, and the goal-space
+            points of ``info``) under a ``gymnasium.spaces.Dict`` (the two
+            goals unbounded, as gymnasium-robotics has them; the sub-goal
+            region is ``goal_space``); default ``False``, the flat
+            observation. No ``compute_reward``: the simulators' rewards are
+            shaped by their state, not a function of the two goals.
 
     ``reset(seed=s)`` reseeds the environment's RNG (task choice and the
     stochastic dynamics), so equal seeds give equal episodes. ``options``
@@ -43,20 +51,33 @@ class EatcEnv(gym.Env):
         render_mode: str | None = None,
         config: dict[str, Any] | None = None,
         render_width: int = 400,
+        dict_obs: bool = False,
     ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode = {render_mode!r}; supported: None, 'rgb_array'")
         if not isinstance(render_width, int) or not 16 <= render_width <= 4096:
             raise ValueError(f"render_width = {render_width!r} must be an int in 16..=4096")
+        if not isinstance(dict_obs, bool):
+            raise ValueError(f"dict_obs = {dict_obs!r} must be True or False")
         self.name = name
         self.render_mode = render_mode
         self.render_width = render_width
         self._raw = _eatc.Env(name, config_json(config))
         spec = self._raw.spec()
         self.eatc_spec = spec
-        self.observation_space = to_space(spec["observation"])
         self.action_space = to_space(spec["action"])
         self.goal_space = to_space(spec["goal"])
+        self.dict_obs = dict_obs
+        flat = to_space(spec["observation"])
+        if dict_obs:
+            # unbounded, as gymnasium-robotics' goal spaces: an achieved goal
+            # may lie outside the sub-goal region (the arm's tip)
+            goal = gym.spaces.Box(-np.inf, np.inf, self.goal_space.shape, np.float32)
+            self.observation_space = gym.spaces.Dict(
+                {"observation": flat, "achieved_goal": goal, "desired_goal": goal}
+            )
+        else:
+            self.observation_space = flat
         self._discrete = isinstance(self.action_space, gym.spaces.Discrete)
         self._seeded = False
 
@@ -71,12 +92,23 @@ class EatcEnv(gym.Env):
         self._seeded = True
         apply_options(self._raw, options)
         obs = self._raw.reset(seed)
-        return obs, self._info(False)
+        info = self._info(False)
+        return self._obs(obs, info), info
 
     def step(self, action):
         a = self._action_array(action)
         obs, reward, terminated, truncated, success = self._raw.step(a)
-        return obs, float(reward), bool(terminated), bool(truncated), self._info(success)
+        info = self._info(success)
+        return self._obs(obs, info), float(reward), bool(terminated), bool(truncated), info
+
+    def _obs(self, obs: np.ndarray, info: dict[str, Any]):
+        if not self.dict_obs:
+            return obs
+        return {
+            "observation": obs,
+            "achieved_goal": info["achieved_goal"].copy(),
+            "desired_goal": info["desired_goal"].copy(),
+        }
 
     def render(self):
         if self.render_mode == "rgb_array":
