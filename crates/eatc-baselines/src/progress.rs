@@ -2,7 +2,7 @@
 //! crate implements alike.
 
 /// Expands, inside an `impl Strategy for …` block, to `config`, `env_steps`,
-/// `episodes` and `take_counters` for a strategy that keeps its settings in
+/// `episodes`, `take_counters` and `counters` for a strategy that keeps its settings in
 /// `self.trainer` (a [`eatc_core::trainer::TrainerConfig`]) and its progress
 /// in `self.state.env_steps`, `self.state.episodes` and `self.state.counters`
 /// (a [`eatc_core::trainer::Counters`], handed out and reset).
@@ -19,6 +19,9 @@ macro_rules! strategy_progress {
         }
         fn take_counters(&mut self) -> eatc_core::trainer::Counters {
             std::mem::take(&mut self.state.counters)
+        }
+        fn counters(&self) -> &eatc_core::trainer::Counters {
+            &self.state.counters
         }
     };
 }

@@ -37,7 +37,8 @@ pub struct Transition<'a> {
 /// Scalar training statistics of one learner update, by name: plain names
 /// such as `critic_loss`, `alpha` or `policy_loss` (a learner may group its
 /// own with a `/`, e.g. `poet/iteration`). The caller files them under the
-/// component, e.g. the `eatc` binary's metrics column `agent/critic_loss`.
+/// component, e.g. the `eatc` binary's metrics columns
+/// `losses/agent_critic_loss` and `agent/alpha` (docs/RUNS.md, "Metric keys").
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stats(pub Vec<(String, f64)>);
 

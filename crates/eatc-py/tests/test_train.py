@@ -18,8 +18,10 @@ pytestmark = pytest.mark.skipif(not BIN, reason="no eatc binary (set EATC_BIN)")
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "smoke"
+    # evaluations at 0 and 1200 steps only, so that the training-statistics
+    # rows (trainer.log_every, 100 at the smoke preset) fall between them
     return eatc.train(env="eatc/gridworld-salad-v0", method="sac", preset="smoke", out=out, seed=1,
-                      threads=1, binary=BIN)
+                      threads=1, binary=BIN, overrides={"trainer.eval_every": 1200})
 
 
 def test_train_writes_a_run_folder(run_dir):
@@ -40,11 +42,18 @@ def test_tensorboard_event_file_has_the_metrics(run_dir):
                                          if r.get("charts/success_heldout_env") is not None]
     want = [r["charts/success_heldout_env"] for r in rows if r.get("charts/success_heldout_env") is not None]
     assert np.allclose([e.value for e in success], want)
-    losses = [t for t in tags if t.startswith("agent/") and "loss" in t]
+    losses = [t for t in tags if t.startswith("losses/agent_")]
     assert losses, f"no agent loss scalar among {tags}"
     loss_rows = [r for r in rows if r.get(losses[0]) is not None]
     assert [e.step for e in acc.Scalars(losses[0])] == [r["env_steps"] for r in loss_rows]
     assert "perf/sps" in tags
+    assert [e.step for e in acc.Scalars("perf/sps")] == steps
+    # training-statistics rows (trainer.log_every, 100 at the smoke preset)
+    # lie between the evaluation rows and carry no evaluation metric
+    evals = [r["env_steps"] for r in rows if "charts/success_heldout_env" in r]
+    training = [r for r in rows if "charts/success_heldout_env" not in r]
+    assert any(evals[0] < r["env_steps"] < evals[-1] for r in training), steps
+    assert any(losses[0] in r for r in training)
 
 
 def test_load_policy_gives_pytorch_layout_weights(run_dir):

@@ -187,6 +187,7 @@ impl RunConfig {
                 t.eval_every = 400;
                 t.eval_tasks = 3;
                 t.checkpoint_every = 400;
+                t.log_every = 100;
                 t.depth = 2;
                 t.episodes_per_task = 2;
                 c.shrink_learners(32, 32, 100, 5_000, 16);

@@ -9,12 +9,14 @@ use anyhow::{anyhow, bail, Context, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Config keys a resume may change: the step budget, the checkpoint
-/// interval and the thread counts (`--threads`) decide how long and how
-/// fast training runs, not what it trains.
-pub const SAFE_KEYS: [&str; 5] = [
+/// Config keys a resume may change: the step budget, the checkpoint and
+/// training-statistics intervals and the thread counts (`--threads`) decide
+/// how long and how fast training runs and what is logged, not what it
+/// trains.
+pub const SAFE_KEYS: [&str; 6] = [
     "trainer.total_env_steps",
     "trainer.checkpoint_every",
+    "trainer.log_every",
     "run.threads",
     "sac.threads",
     "discrete_sac.threads",

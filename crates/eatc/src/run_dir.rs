@@ -243,6 +243,13 @@ fn sync_dir(dir: &Path) {
     }
 }
 
+/// Whether a metrics row is an evaluation row (it has the test protocol's
+/// headline metric, `charts/success_heldout_env`); the others are
+/// training-statistics rows (`trainer.log_every`).
+pub fn is_eval_row(row: &Map<String, Value>) -> bool {
+    row.contains_key("charts/success_heldout_env")
+}
+
 impl RunDir {
     /// Prepare a fresh run folder at `root`: nothing in an existing folder
     /// changes until [`RunDir::commit`]. An existing non-empty folder is an
@@ -402,7 +409,8 @@ impl RunDir {
             .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
     }
 
-    /// Append one metrics row to `metrics.jsonl` and rewrite `metrics.csv`.
+    /// Append one metrics row to `metrics.jsonl`; after an evaluation row,
+    /// rewrite `metrics.csv` (which holds the evaluation rows only).
     pub fn append_metrics(&self, row: &Map<String, Value>) -> Result<()> {
         let path = self.file("metrics.jsonl");
         let mut f = fs::OpenOptions::new()
@@ -412,7 +420,10 @@ impl RunDir {
             .with_context(|| format!("opening {}", path.display()))?;
         writeln!(f, "{}", Value::Object(row.clone()))?;
         f.sync_data().ok();
-        self.write_csv()
+        if is_eval_row(row) {
+            self.write_csv()?;
+        }
+        Ok(())
     }
 
     /// All metrics rows.
@@ -459,7 +470,8 @@ impl RunDir {
     }
 
     fn write_csv(&self) -> Result<()> {
-        let rows = self.metrics()?;
+        let mut rows = self.metrics()?;
+        rows.retain(is_eval_row);
         if rows.is_empty() {
             return Ok(());
         }
@@ -737,14 +749,23 @@ mod tests {
         for s in [10u64, 20, 30] {
             let mut m = Map::new();
             m.insert("env_steps".into(), s.into());
-            m.insert("charts/success".into(), 0.5.into());
+            m.insert("charts/success_heldout_env".into(), 0.5.into());
             d.append_metrics(&m).unwrap();
+            // a training-statistics row between evaluations
+            let mut t = Map::new();
+            t.insert("env_steps".into(), (s + 5).into());
+            t.insert("losses/agent_critic_loss".into(), 0.1.into());
+            d.append_metrics(&t).unwrap();
         }
         d.truncate_metrics(20).unwrap();
-        assert_eq!(d.metrics().unwrap().len(), 2);
+        assert_eq!(d.metrics().unwrap().len(), 3);
+        // the csv holds the evaluation rows only, with their columns only
         let csv = fs::read_to_string(p.join("metrics.csv")).unwrap();
-        assert_eq!(csv.lines().count(), 3);
-        assert!(csv.starts_with("charts/success,env_steps") || csv.starts_with("env_steps"));
+        assert_eq!(csv.lines().count(), 3, "{csv}");
+        assert!(
+            csv.starts_with("charts/success_heldout_env,env_steps\n"),
+            "{csv}"
+        );
     }
 
     #[test]

@@ -1,5 +1,7 @@
-//! The training loop around the generic trainer: progress bar, metrics rows at
-//! every evaluation point, checkpoints, resume, final summary.
+//! The training loop around the generic trainer: progress bar, metrics rows
+//! (at every evaluation point, and training-statistics rows every
+//! `trainer.log_every` steps between them), checkpoints, resume, final
+//! summary.
 
 use crate::run_dir::RunDir;
 use anyhow::{anyhow, Context, Result};
@@ -49,6 +51,11 @@ pub struct LoopState {
     pub next_eval: u64,
     /// Next environment step at which to checkpoint.
     pub next_checkpoint: u64,
+    /// Next environment step at which to write a training-statistics row
+    /// (0 in checkpoints written before this field existed: the first
+    /// iteration writes one).
+    #[serde(default)]
+    pub next_log: u64,
     /// Wall time spent before this process (seconds).
     pub wall_time: f64,
     /// Evaluation rows written.
@@ -128,15 +135,15 @@ pub fn metrics_row(
     };
     put(
         &mut row,
-        "train/layer_success",
+        "charts/train_layer_success",
         ratio(c.layers_solved, c.layers),
     );
     put(
         &mut row,
-        "train/subtask_success",
+        "charts/train_subtask_success",
         ratio(c.subtasks_reached, c.subtasks),
     );
-    put(&mut row, "reach/replans", c.replans as f64);
+    put(&mut row, "planner/replans", c.replans as f64);
     put(&mut row, "charts/tasks_seen", c.tasks_seen as f64);
     put(
         &mut row,
@@ -179,20 +186,66 @@ pub fn metrics_row(
             }
         }
     }
-    for (prefix, stats) in [
+    learner_stats(&mut row, c);
+    row
+}
+
+/// The learners' statistics of `c` under their metric keys
+/// ([`learner_key`]).
+fn learner_stats(row: &mut Map<String, Value>, c: &Counters) {
+    for (component, stats) in [
         ("agent", &c.agent_stats),
         ("planner", &c.planner_stats),
         ("eg", &c.eg_stats),
     ] {
         for (k, v) in &stats.0 {
-            let key = if k.contains('/') {
-                format!("{prefix}/{}", k.replace('/', "_"))
-            } else {
-                format!("{prefix}/{k}")
-            };
-            put(&mut row, &key, *v);
+            put(row, &learner_key(component, k), *v);
         }
     }
+}
+
+/// The metric key of a learner's statistic `name` reported by `component`
+/// (`agent`, `planner`, `eg`), the one scheme of docs/RUNS.md:
+///
+/// - a loss (`…_loss`) goes under `losses/<component>_<name>`
+///   (`losses/agent_critic_loss`, `losses/planner_cost_loss`);
+/// - anything else under `<component>/<name>` (`agent/alpha`);
+/// - a curriculum teacher's statistics (`teacher/…`, reported with the
+///   agent's; VDS, ALP-GMM) and POET's (`poet/…`) belong to the generator
+///   side, `eg`: `eg/vds_disagreement_mean`, `eg/poet_population`,
+///   `losses/eg_vds_q_loss`;
+/// - any other `/` inside a name becomes `_` (`high/critic_loss` of the
+///   hierarchical baseline's high level: `losses/agent_high_critic_loss`).
+pub fn learner_key(component: &str, name: &str) -> String {
+    let (component, name) = match name.split_once('/') {
+        Some(("teacher", rest)) => ("eg", rest.replace('/', "_")),
+        Some(("poet", rest)) => ("eg", format!("poet_{}", rest.replace('/', "_"))),
+        _ => (component, name.replace('/', "_")),
+    };
+    if name.ends_with("_loss") {
+        format!("losses/{component}_{name}")
+    } else {
+        format!("{component}/{name}")
+    }
+}
+
+/// A training-statistics row between evaluations: the row's coordinates,
+/// `perf/sps` since the previous row and the learners' latest statistics,
+/// without evaluation metrics or the counters (those stay with the
+/// evaluation rows, summed since the previous evaluation).
+pub fn training_row(
+    env_steps: u64,
+    episodes: u64,
+    wall: f64,
+    sps: f64,
+    c: &Counters,
+) -> Map<String, Value> {
+    let mut row = Map::new();
+    row.insert("env_steps".into(), env_steps.into());
+    row.insert("episodes".into(), episodes.into());
+    put(&mut row, "wall_time", wall);
+    put(&mut row, "perf/sps", sps);
+    learner_stats(&mut row, c);
     row
 }
 
@@ -295,6 +348,9 @@ pub fn run<S: Strategy + ?Sized>(
             events.scalars(tr.env_steps(), &tensorboard_scalars(&row))?;
             ls.rows += 1;
             ls.next_eval = (tr.env_steps() / cfg.eval_every + 1) * cfg.eval_every;
+            if cfg.log_every > 0 {
+                ls.next_log = (tr.env_steps() / cfg.log_every + 1) * cfg.log_every;
+            }
             pb.set_message(format!(
                 "success(new envs) {:.2}  steps/s {:.0}",
                 eval.heldout_env.success_rate, sps
@@ -304,6 +360,13 @@ pub fn run<S: Strategy + ?Sized>(
                 success = eval.heldout_env.success_rate,
                 "evaluation"
             );
+        } else if cfg.log_every > 0 && tr.env_steps() >= ls.next_log {
+            let sps = (tr.env_steps() - last.0) as f64 / (wall - last.1).max(1e-9);
+            last = (tr.env_steps(), wall);
+            let row = training_row(tr.env_steps(), tr.episodes(), wall, sps, tr.counters());
+            dir.append_metrics(&row)?;
+            events.scalars(tr.env_steps(), &tensorboard_scalars(&row))?;
+            ls.next_log = (tr.env_steps() / cfg.log_every + 1) * cfg.log_every;
         }
         let stop = stop_flag().load(Ordering::SeqCst);
         if tr.env_steps() >= ls.next_checkpoint || tr.done() || stop {
@@ -340,4 +403,68 @@ pub fn run<S: Strategy + ?Sized>(
     };
     dir.write_atomic("summary.json", &serde_json::to_string_pretty(&summary)?)?;
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use eatc_core::Stats;
+
+    #[test]
+    fn learner_statistics_follow_the_one_key_scheme() {
+        for (component, name, key) in [
+            ("agent", "critic_loss", "losses/agent_critic_loss"),
+            ("agent", "alpha", "agent/alpha"),
+            ("agent", "high/actor_loss", "losses/agent_high_actor_loss"),
+            ("agent", "teacher/vds_q_loss", "losses/eg_vds_q_loss"),
+            (
+                "agent",
+                "teacher/vds_disagreement_mean",
+                "eg/vds_disagreement_mean",
+            ),
+            ("agent", "poet/population", "eg/poet_population"),
+            ("planner", "cost_loss", "losses/planner_cost_loss"),
+            ("planner", "log_std", "planner/log_std"),
+            ("eg", "value_loss", "losses/eg_value_loss"),
+            ("eg", "poet/archive", "eg/poet_archive"),
+        ] {
+            assert_eq!(learner_key(component, name), key);
+        }
+    }
+
+    #[test]
+    fn a_training_row_has_learner_statistics_and_no_evaluation_or_counters() {
+        let c = Counters {
+            agent_stats: Stats(vec![("critic_loss".into(), 0.5)]),
+            proposals: 4,
+            replans: 2,
+            ..Default::default()
+        };
+        let row = training_row(1000, 7, 2.0, 500.0, &c);
+        let mut keys: Vec<&str> = row.keys().map(String::as_str).collect();
+        keys.sort_unstable();
+        assert_eq!(
+            keys,
+            [
+                "env_steps",
+                "episodes",
+                "losses/agent_critic_loss",
+                "perf/sps",
+                "wall_time"
+            ]
+        );
+        assert!(!crate::run_dir::is_eval_row(&row));
+        let eval = metrics_row(1000, 7, 2.0, 500.0, &EvalReport::default(), &c);
+        assert!(crate::run_dir::is_eval_row(&eval));
+        for k in [
+            "charts/train_layer_success",
+            "planner/replans",
+            "eg/proposals",
+        ] {
+            assert!(eval.contains_key(k), "{k}");
+        }
+        assert!(!eval
+            .keys()
+            .any(|k| k.starts_with("train/") || k.starts_with("reach/")));
+    }
 }

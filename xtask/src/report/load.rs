@@ -18,7 +18,9 @@ pub struct RunData {
     pub benchmark: String,
     /// Seed.
     pub seed: u64,
-    /// The metrics.jsonl rows, in file order.
+    /// The metrics.jsonl rows, in file order: evaluation rows and
+    /// training-statistics rows (without evaluation metrics), each with the
+    /// current key names added for keys written under older names.
     pub metrics: Vec<Map<String, Value>>,
     /// summary.json, when the run finished.
     pub summary: Option<Value>,
@@ -38,6 +40,42 @@ pub(super) fn row_get(row: &Map<String, Value>, key: &str) -> Option<f64> {
         cur = cur.get(p)?;
     }
     cur.as_f64()
+}
+
+/// The current name of a metric key that runs written before the one key
+/// scheme (docs/RUNS.md, "Metric keys") used, or `None` for a current key:
+/// `train/…` → `charts/train_…`, `reach/replans` → `planner/replans`,
+/// `<component>/…_loss` → `losses/<component>_…_loss`, a teacher's or
+/// POET's statistics (`agent/teacher_…`, `agent/poet_…`, `eg/eg_…`) →
+/// `eg/…`.
+pub(super) fn current_key(old: &str) -> Option<String> {
+    let (component, name) = old.split_once('/')?;
+    let (component, name) = match (component, name) {
+        ("train", n) => return Some(format!("charts/train_{n}")),
+        ("reach", "replans") => return Some("planner/replans".into()),
+        ("agent", n) if n.starts_with("teacher_") => ("eg", &n["teacher_".len()..]),
+        ("agent", n) if n.starts_with("poet_") => ("eg", n),
+        ("eg", n) if n.starts_with("eg_") => return Some(format!("eg/poet_{}", &n[3..])),
+        ("agent" | "planner" | "eg", n) if n.ends_with("_loss") => (component, n),
+        _ => return None,
+    };
+    Some(if name.ends_with("_loss") {
+        format!("losses/{component}_{name}")
+    } else {
+        format!("{component}/{name}")
+    })
+}
+
+/// Give a row written under the old key names its values under the current
+/// names too (`current_key`); a key already present is left as it is.
+fn add_current_keys(row: &mut Map<String, Value>) {
+    let renamed: Vec<(String, Value)> = row
+        .iter()
+        .filter_map(|(k, v)| Some((current_key(k)?, v.clone())))
+        .collect();
+    for (k, v) in renamed {
+        row.entry(k).or_insert(v);
+    }
 }
 
 /// A dotted path into a JSON value.
@@ -63,7 +101,10 @@ impl RunData {
             let v: Value = serde_json::from_str(line)
                 .with_context(|| format!("{} line {}: not JSON", mpath.display(), i + 1))?;
             match v {
-                Value::Object(m) => metrics.push(m),
+                Value::Object(mut m) => {
+                    add_current_keys(&mut m);
+                    metrics.push(m)
+                }
                 _ => bail!("{} line {}: not a JSON object", mpath.display(), i + 1),
             }
         }
@@ -92,7 +133,8 @@ impl RunData {
         })
     }
 
-    /// (env_steps, value) of every row that has `key`.
+    /// (env_steps, value) of every row that has `key` (a training-statistics
+    /// row has no evaluation metric and is skipped for one).
     pub fn series(&self, key: &str) -> Vec<(f64, f64)> {
         self.metrics
             .iter()

@@ -310,3 +310,42 @@ fn step_formatting() {
     assert_eq!(fmt_steps(2_500.0), "2.5k");
     assert_eq!(fmt_steps(400.0), "400");
 }
+
+#[test]
+fn rows_without_the_metric_are_skipped_and_old_key_names_are_read() {
+    // an evaluation row, a training-statistics row (no evaluation metric),
+    // an evaluation row written under the old key names
+    let rows = [
+        r#"{"env_steps": 0, "charts/success_heldout_env": 0.0, "losses/agent_critic_loss": 1.0}"#,
+        r#"{"env_steps": 500, "perf/sps": 100.0, "losses/agent_critic_loss": 0.5}"#,
+        r#"{"env_steps": 1000, "charts/success_heldout_env": 0.5, "agent/critic_loss": 0.25,
+            "train/layer_success": 0.75, "reach/replans": 3, "agent/teacher_vds_q_loss": 0.1,
+            "agent/teacher_vds_buffer": 7, "eg/eg_archive": 2, "agent/alpha": 0.2}"#,
+    ];
+    let root = temp_dir("report-train-rows");
+    let d = root.join("eatc/arm/seed-0");
+    fs::create_dir_all(&d).unwrap();
+    let text: String = rows.iter().map(|r| r.replace('\n', " ") + "\n").collect();
+    fs::write(d.join("metrics.jsonl"), text).unwrap();
+    let r = RunData::load(&d, "eatc", "arm", 0).unwrap();
+    assert_eq!(
+        r.series("charts/success_heldout_env"),
+        vec![(0.0, 0.0), (1000.0, 0.5)]
+    );
+    assert_eq!(r.value_at("charts/success_heldout_env", 500.0), Some(0.25));
+    assert_eq!(
+        r.series("losses/agent_critic_loss"),
+        vec![(0.0, 1.0), (500.0, 0.5), (1000.0, 0.25)]
+    );
+    for (key, v) in [
+        ("charts/train_layer_success", 0.75),
+        ("planner/replans", 3.0),
+        ("losses/eg_vds_q_loss", 0.1),
+        ("eg/vds_buffer", 7.0),
+        ("eg/poet_archive", 2.0),
+        ("agent/alpha", 0.2),
+    ] {
+        assert_eq!(r.series(key), vec![(1000.0, v)], "{key}");
+    }
+    assert_eq!(r.final_steps(), Some(1000.0));
+}

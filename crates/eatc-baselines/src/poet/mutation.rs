@@ -269,11 +269,11 @@ impl EnvGenerator for PoetMutation {
     fn train(&mut self, _rng: &mut Rng) -> Result<Stats, TrainError> {
         let s = &self.state;
         let mut stats = Stats::default();
-        stats.set("eg/archive", s.archive.len() as f64);
-        stats.set("eg/admitted", s.admitted as f64);
-        stats.set("eg/mc_too_easy", s.too_easy as f64);
-        stats.set("eg/mc_too_hard", s.too_hard as f64);
-        stats.set("eg/queue", s.queue.len() as f64);
+        stats.set("poet/archive", s.archive.len() as f64);
+        stats.set("poet/admitted", s.admitted as f64);
+        stats.set("poet/mc_too_easy", s.too_easy as f64);
+        stats.set("poet/mc_too_hard", s.too_hard as f64);
+        stats.set("poet/queue", s.queue.len() as f64);
         Ok(stats)
     }
 }

@@ -508,7 +508,7 @@ fn poet_mutation_proposals_stay_in_the_perturbation_space() {
             assert!(space.contains(&a.b));
         }
         let stats = g.train(&mut rng).expect("stats");
-        assert_eq!(stats.get("eg/archive"), Some(cfg.max_envs as f64));
+        assert_eq!(stats.get("poet/archive"), Some(cfg.max_envs as f64));
     }
 }
 

@@ -172,6 +172,10 @@ pub struct TrainerConfig {
     pub eval_tasks: usize,
     /// Write a checkpoint every this many environment steps (and at the end).
     pub checkpoint_every: u64,
+    /// Write a training-statistics row (learner losses and statistics,
+    /// `perf/sps`; no evaluation) every this many environment steps between
+    /// evaluations; 0 = only the evaluation rows. Default 1000.
+    pub log_every: u64,
     /// Capacity of the planner's data set D_p (oldest dropped first).
     pub planner_data_capacity: usize,
     /// Factor on every reward the agent stores (environment reward plus
@@ -201,6 +205,7 @@ impl Default for TrainerConfig {
             eval_every: 20_000,
             eval_tasks: 20,
             checkpoint_every: 50_000,
+            log_every: 1_000,
             planner_data_capacity: 20_000,
             reward_scale: 1.0 / 150.0,
             generator_reward: GeneratorReward::TimeCost,

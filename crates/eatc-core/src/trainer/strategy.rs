@@ -28,6 +28,9 @@ pub trait Strategy {
     fn evaluate(&mut self, tasks: usize) -> Result<EvalReport, TrainError>;
     /// Counters since the last call (and reset them).
     fn take_counters(&mut self) -> Counters;
+    /// The counters since the last [`Strategy::take_counters`], left as
+    /// they are (for training-statistics rows between evaluations).
+    fn counters(&self) -> &Counters;
     /// Write the whole training state under `dir` (which exists).
     fn save(&self, dir: &Path) -> Result<(), PersistError>;
     /// Replace the whole training state by the one saved under `dir`.
@@ -105,6 +108,9 @@ where
     }
     fn take_counters(&mut self) -> Counters {
         Trainer::take_counters(self)
+    }
+    fn counters(&self) -> &Counters {
+        &self.state().counters
     }
     /// `trainer.json` (the trainer's state) and one folder per component:
     /// `agent/`, `planner/`, `envgen/` and, with a teacher, `teacher/`.
