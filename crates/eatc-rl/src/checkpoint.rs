@@ -378,10 +378,7 @@ pub(crate) fn load_replay(
 ) -> Result<(), RlError> {
     // a ring that is not full has been written in order: `pos == len`
     let unfilled_out_of_order = cursor.len < buf.capacity() && cursor.pos != cursor.len;
-    if cursor.len > buf.capacity()
-        || cursor.pos >= buf.capacity().max(1)
-        || unfilled_out_of_order
-    {
+    if cursor.len > buf.capacity() || cursor.pos >= buf.capacity().max(1) || unfilled_out_of_order {
         return Err(RlError::ckpt(
             path,
             format!(

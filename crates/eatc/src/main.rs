@@ -42,11 +42,15 @@ enum Command {
     /// the grid, objects by colour and letter, the agent with its facing
     /// arrow and its 5x5 view, inventory and key-step progress in the caption.
     /// With `--out FILE.gif`, animate the start state and each of `--steps`
-    /// random-policy steps (one frame per step).
+    /// random-policy steps (one frame per step). With a run folder, draw its
+    /// last training episode's sub-goal tree, or with `--episode N --out
+    /// FILE.gif` animate the trained agent's test episode N.
     Render(RenderArgs),
     /// Train EAT-C or an ablation on a registered environment. Writes the
     /// resolved config, metrics (JSON lines and CSV) at every evaluation
-    /// point, checkpoints and a final summary into the run folder; a killed
+    /// point and learner statistics every `trainer.log_every` steps (JSON
+    /// lines, TensorBoard), checkpoints and a final summary into the run
+    /// folder; a killed
     /// run continues with `--resume RUN_DIR`. Config layers: the preset's
     /// defaults, then `--config FILE` (TOML), then `--set key=value`
     /// (e.g. `--set trainer.depth=3 --set sac.lr=1e-3`), then the flags.
@@ -96,6 +100,12 @@ struct RenderArgs {
     /// With a run folder: the tree layer to draw (default: all layers).
     #[arg(long, requires = "run")]
     layer: Option<usize>,
+    /// With a run folder and `--out FILE.gif`: animate test episode N of
+    /// the trained agent (the test protocol's episode N on the held-out
+    /// environments, deterministic): the agent, the sub-goal tree and the
+    /// sub-goal it pursues, one frame per step.
+    #[arg(long, requires = "run", conflicts_with = "layer")]
+    episode: Option<usize>,
     #[command(flatten)]
     env: EnvArgs,
     /// Output file; the extension (.png, .svg or .gif) selects the format.
@@ -343,20 +353,53 @@ fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
+/// Animate the trained agent's test episode `episode` of the run folder `run`.
+fn render_episode(args: &RenderArgs, run: &std::path::Path, episode: usize) -> Result<()> {
+    let dir = run_dir::RunDir::open(run)?;
+    let cfg = resume::read_config(&dir)?;
+    let mut frames = Vec::new();
+    let wiring::Outcome::Recorded(ep) = wiring::run(
+        &cfg,
+        wiring::Job::Record {
+            dir: &dir,
+            episode,
+            frames: &mut frames,
+        },
+    )?
+    else {
+        unreachable!("a recording job")
+    };
+    draw::save_gif(&frames, &args.out, args.width, 150)?;
+    println!(
+        "wrote {} ({} frames; test episode {episode}: {}, {} steps, return {:.2})",
+        args.out.display(),
+        frames.len(),
+        if ep.success { "solved" } else { "not solved" },
+        ep.steps,
+        ep.ret
+    );
+    Ok(())
+}
+
 fn render(args: &RenderArgs) -> Result<()> {
     draw::Format::of(&args.out)?;
     if args.width > draw::MAX_WIDTH {
         bail!("--width {}: at most {} pixels", args.width, draw::MAX_WIDTH);
     }
     if let Some(run) = &args.run {
-        if draw::Format::of(&args.out)? == draw::Format::Gif {
-            bail!(
-                "animating a run folder's episode is not supported yet (it needs the trained agent \
-                 replayed through the trainer); write a .png/.svg of its last episode's tree, or \
-                 animate a fresh environment with `--env NAME --steps N --out FILE.gif`"
-            );
-        }
-        return render_run(args, run);
+        let gif = draw::Format::of(&args.out)? == draw::Format::Gif;
+        return match (args.episode, gif) {
+            (Some(n), true) => render_episode(args, run, n),
+            (Some(_), false) => bail!(
+                "--episode animates a test episode: give an --out FILE.gif (not {})",
+                args.out.display()
+            ),
+            (None, true) => bail!(
+                "animating a run folder needs the test episode: `--episode N` (0 is the first); \
+                 a .png/.svg draws the last training episode's tree"
+            ),
+            (None, false) => render_run(args, run),
+        };
     }
     let mut loaded = required_env(&args.env)?.build(args.env.seed)?;
     let env = loaded.as_dyn();

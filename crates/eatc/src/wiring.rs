@@ -13,9 +13,12 @@ use eatc_baselines::hrl::Hrl;
 use eatc_baselines::poet::{Poet, PoetMutation};
 use eatc_baselines::vds::Vds;
 use eatc_core::trainer::{
-    agent_input_dim, generator_state_dim, EvalReport, Method, Strategy, Trainer,
+    agent_input_dim, generator_state_dim, EvalEpisode, EvalReport, Method, Strategy, Trainer,
 };
-use eatc_core::{Agent, Env, EnvParams, Persist, Perturbable, Restore};
+use eatc_core::{
+    Agent, Env, EnvGenerator, EnvParams, Overlay, Persist, Perturbable, Render, Restore, Scene,
+    Split,
+};
 use eatc_envgen::AdversarialGenerator;
 use eatc_planner::PathPlanner;
 use eatc_rl::{DiscreteSac, Sac};
@@ -38,6 +41,17 @@ pub enum Job<'a> {
         /// Tasks per split.
         tasks: usize,
     },
+    /// Load the checkpoint at `dir` and record test episode `episode` of the
+    /// held-out environments (the test protocol's episode of that index at
+    /// `trainer.eval_tasks` tasks): one scene per frame into `frames`.
+    Record {
+        /// The run folder.
+        dir: &'a RunDir,
+        /// The test episode's index.
+        episode: usize,
+        /// The frames: the start state, then one per environment step.
+        frames: &'a mut Vec<eatc_core::Scene>,
+    },
 }
 
 /// The result of a job.
@@ -46,6 +60,8 @@ pub enum Outcome {
     Trained(Summary),
     /// An evaluation.
     Evaluated(EvalReport),
+    /// A recorded test episode.
+    Recorded(EvalEpisode),
 }
 
 /// Build everything for `cfg` and run `job`.
@@ -126,7 +142,7 @@ fn agent_error(section: &str, what: &str, e: &eatc_rl::RlError) -> String {
 }
 
 /// A continuous-action environment: SAC agent.
-fn continuous<E: Perturbable + Restore + EnvParams + 'static>(
+fn continuous<E: Perturbable + Restore + EnvParams + Render + 'static>(
     env: E,
     cfg: &RunConfig,
     rng: &mut eatc_core::Rng,
@@ -191,13 +207,55 @@ fn go<E, A>(
     job: Job<'_>,
 ) -> Result<Outcome>
 where
-    E: Perturbable + Restore + EnvParams + 'static,
+    E: Perturbable + Restore + EnvParams + Render + 'static,
     A: Agent + Persist + 'static,
 {
     let method = cfg.trainer.method;
     let seed = cfg.run.seed;
     let tcfg = cfg.trainer.clone();
     let agent = make_agent(rng).map_err(|e| anyhow!(e))?;
+    if let Job::Record {
+        dir,
+        episode,
+        frames,
+    } = job
+    {
+        // the test protocol needs the agent, planner and the trainer's state
+        // only: a teacher's checkpoint is not loaded, and the generator's
+        // type only has to read its own files
+        let ck = dir.checkpoint().ok_or_else(|| {
+            anyhow!(
+                "{} has no complete checkpoint to record",
+                dir.path().display()
+            )
+        })?;
+        return match method {
+            Method::Eatc
+            | Method::NoEg
+            | Method::NoPlanner
+            | Method::Sac
+            | Method::SgtPg
+            | Method::AlpGmm
+            | Method::AlpGmmAll
+            | Method::Vds => record(
+                flat_trainer(env, agent, cfg, rng, tcfg, seed)?,
+                &ck,
+                episode,
+                frames,
+            ),
+            Method::EatcEgPoet => {
+                let planner = path_planner(&env, cfg, rng)?;
+                let generator = PoetMutation::new(cfg.poet.clone(), env.perturbation_space(), rng);
+                let trainer = Trainer::new(env, agent, planner, generator, tcfg, seed);
+                record(trainer, &ck, episode, frames)
+            }
+            Method::Poet | Method::Hrl | Method::Ecological => bail!(
+                "recording a test episode of method `{method}` is not supported: it runs its \
+                 own test protocol, not the trainer's (supported: the trainer's methods eatc, \
+                 no-eg, no-planner, sac, sgt-pg, alp-gmm, alp-gmm-all, vds, eatc-eg-poet)"
+            ),
+        };
+    }
     let mut strategy: Box<dyn Strategy> = match method {
         Method::Eatc | Method::NoEg | Method::NoPlanner | Method::Sac | Method::SgtPg => {
             Box::new(flat_trainer(env, agent, cfg, rng, tcfg, seed)?)
@@ -266,6 +324,7 @@ where
             };
             Ok(Outcome::Trained(train::run(dir, tr, ls, quiet)?))
         }
+        Job::Record { .. } => unreachable!("recorded above"),
         Job::Eval { dir, tasks } => {
             let ck = dir.checkpoint().ok_or_else(|| {
                 anyhow!(
@@ -279,5 +338,87 @@ where
                     .map_err(|e| anyhow!("evaluation failed: {e}"))?,
             ))
         }
+    }
+}
+
+/// Load the checkpoint `ck` into `tr` and run test episode `episode` of the
+/// held-out environments through the test protocol, drawing every frame:
+/// the agent, every layer of the sub-goal tree and the sub-goal it pursues
+/// (the last overlay path, a single point). The generator does not act at
+/// test time, so no changes of it are drawn.
+fn record<E, A, G>(
+    mut tr: Trainer<E, A, PathPlanner, G>,
+    ck: &std::path::Path,
+    episode: usize,
+    frames: &mut Vec<Scene>,
+) -> Result<Outcome>
+where
+    E: Perturbable + Restore + Render,
+    A: Agent + Persist,
+    G: EnvGenerator + Persist,
+{
+    train::load_checkpoint(ck, &mut tr)?;
+    let suite = tr.env.spec().suite;
+    let n = suite.len(Split::HeldOutEnv);
+    let m = tr.config().eval_tasks.min(n).max(1);
+    if episode >= m {
+        bail!(
+            "--episode {episode}: the test protocol runs episodes 0..={} on the held-out \
+             environments (trainer.eval_tasks = {})",
+            m - 1,
+            tr.config().eval_tasks
+        );
+    }
+    let task = suite.task(Split::HeldOutEnv, episode * n / m);
+    let ep = tr
+        .eval_task_recorded(task, episode as u64, &mut |env, s| {
+            let mut paths = s.tree.to_vec();
+            paths.push(vec![s.goal.to_vec()]);
+            let mut scene = env.render(&Overlay {
+                paths,
+                previous_params: None,
+            });
+            scene.caption = format!(
+                "{}\ntest episode {episode} (held-out environment {}, task {}) | step {} | \
+                 return {:.2} | {} of phase {}",
+                scene.caption,
+                task.env,
+                task.task,
+                s.step,
+                s.ret,
+                if s.target { "key step" } else { "sub-goal" },
+                s.phase
+            );
+            frames.push(scene);
+        })
+        .map_err(|e| anyhow!("the test episode failed: {e}"))?;
+    Ok(Outcome::Recorded(ep))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use eatc_core::Space;
+
+    #[test]
+    fn a_sac_replay_buffer_too_large_for_memory_names_the_sac_key() {
+        // 1e8 transitions (the largest capacity the config accepts) of a
+        // 200-float input: 162 GB, over the 64 GiB limit
+        let cfg = eatc_rl::SacConfig {
+            buffer_capacity: 100_000_000,
+            ..Default::default()
+        };
+        let action = Space::Box {
+            low: vec![-1.0; 2],
+            high: vec![1.0; 2],
+        };
+        let mut rng = eatc_core::rng_from_seed(0);
+        let e = Sac::new(cfg, 200, &action, 0, &mut rng).err().unwrap();
+        let msg = agent_error("sac", "the SAC agent", &e);
+        assert!(
+            msg.starts_with("sac.buffer_capacity = 100000000: "),
+            "{msg}"
+        );
+        assert!(msg.contains("405 floats needs 162000000000 bytes"), "{msg}");
     }
 }

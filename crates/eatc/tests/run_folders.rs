@@ -95,13 +95,10 @@ fn force_never_deletes_a_folder_eatc_did_not_make() {
 
 #[test]
 fn a_replay_buffer_too_large_for_memory_is_an_error_naming_its_key() {
-    // capacities the config accepts (<= 1e8) times the agent's input width:
-    // over the replay limit, an error naming the key, value and bytes
-    for (env, key) in [
-        ("gridworld-hunting", "discrete_sac.buffer_capacity"),
-        ("pusher", "sac.buffer_capacity"),
-        ("arm", "sac.buffer_capacity"),
-    ] {
+    // a capacity the config accepts (<= 1e8) times the gridworld agent's
+    // input width: over the replay limit, an error naming the key, value and
+    // bytes (the continuous SAC's key: `wiring::tests`)
+    for (env, key) in [("gridworld-hunting", "discrete_sac.buffer_capacity")] {
         let dir = tmp(&format!("replay-{env}"));
         let set = format!("{key}=100000000");
         let t = failed(&mut train(env, &dir, &["--set", &set]));

@@ -57,6 +57,205 @@ fn metrics(dir: &Path) -> Vec<serde_json::Map<String, Value>> {
         .collect()
 }
 
+/// `eatc render RUN_DIR --episode 0 --out F.gif` animates the trained
+/// agent's first test episode: a GIF of one frame per step plus the start
+/// state, the same bytes when drawn again (deterministic test protocol).
+fn test_episode_animates(dir: &Path) {
+    let gif = dir.with_extension("gif");
+    let draw = || {
+        let out = run(eatc().args([
+            "render",
+            &dir.display().to_string(),
+            "--episode",
+            "0",
+            "--width",
+            "160",
+            "--out",
+            &gif.display().to_string(),
+        ]));
+        let said = String::from_utf8_lossy(&out.stdout).to_string();
+        (said, std::fs::read(&gif).unwrap())
+    };
+    let (said, bytes) = draw();
+    assert!(bytes.starts_with(b"GIF89a"), "{said}");
+    // "wrote F.gif (N frames; test episode 0: solved|not solved, S steps, …)"
+    let number_before = |word: &str| -> usize {
+        let head = &said[..said.find(word).unwrap_or_else(|| panic!("{said}"))];
+        let digits: String = head
+            .trim_end()
+            .chars()
+            .rev()
+            .take_while(char::is_ascii_digit)
+            .collect();
+        digits.chars().rev().collect::<String>().parse().unwrap()
+    };
+    let (frames, steps) = (number_before(" frames"), number_before(" steps"));
+    assert!(frames > 1, "{said}");
+    assert_eq!(frames, steps + 1, "{said}");
+    assert_eq!(draw().1, bytes, "a second drawing differs");
+    // an episode the test protocol does not run is an error naming the range
+    let out = eatc()
+        .args(["render", &dir.display().to_string(), "--episode", "99"])
+        .args(["--out", &gif.display().to_string()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--episode 99"),
+        "{err}"
+    );
+}
+
+/// An evaluation row (the others are training-statistics rows).
+fn is_eval(row: &serde_json::Map<String, Value>) -> bool {
+    row.contains_key("charts/success_heldout_env")
+}
+
+/// The scalars of every TensorBoard event file in `dir`: (tag, step, value),
+/// decoded from the TFRecord framing and the `Event`/`Summary` fields the
+/// writer uses (step = field 2, summary = 5, value = 1 with tag = 1 and
+/// simple_value = 2).
+fn event_scalars(dir: &Path) -> Vec<(String, u64, f32)> {
+    fn varint(b: &[u8], i: &mut usize) -> u64 {
+        let mut v = 0u64;
+        for shift in (0..64).step_by(7) {
+            let byte = b[*i];
+            *i += 1;
+            v |= u64::from(byte & 0x7f) << shift;
+            if byte & 0x80 == 0 {
+                break;
+            }
+        }
+        v
+    }
+    // (field, wire type, payload) of a message
+    fn fields(b: &[u8]) -> Vec<(u64, u64, &[u8], u64)> {
+        let (mut i, mut out) = (0, Vec::new());
+        while i < b.len() {
+            let key = varint(b, &mut i);
+            let (field, wire) = (key >> 3, key & 7);
+            let (start, len, num) = match wire {
+                0 => {
+                    let v = varint(b, &mut i);
+                    (i, 0, v)
+                }
+                1 => (i, 8, 0),
+                2 => {
+                    let n = varint(b, &mut i) as usize;
+                    (i, n, 0)
+                }
+                5 => (i, 4, 0),
+                w => panic!("wire type {w}"),
+            };
+            i = start + len;
+            out.push((field, wire, &b[start..start + len], num));
+        }
+        out
+    }
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if !path
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("events.out.tfevents")
+        {
+            continue;
+        }
+        let bytes = std::fs::read(&path).unwrap();
+        let mut i = 0;
+        while i < bytes.len() {
+            let len = u64::from_le_bytes(bytes[i..i + 8].try_into().unwrap()) as usize;
+            let event = &bytes[i + 12..i + 12 + len];
+            i += 12 + len + 4;
+            let f = fields(event);
+            let step = f.iter().find(|x| x.0 == 2).map_or(0, |x| x.3);
+            for summary in f.iter().filter(|x| x.0 == 5) {
+                for value in fields(summary.2).iter().filter(|x| x.0 == 1) {
+                    let v = fields(value.2);
+                    let tag = v.iter().find(|x| x.0 == 1).unwrap().2;
+                    let val = v.iter().find(|x| x.0 == 2).unwrap().2;
+                    out.push((
+                        String::from_utf8(tag.to_vec()).unwrap(),
+                        step,
+                        f32::from_le_bytes(val.try_into().unwrap()),
+                    ));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// A smoke run (`trainer.log_every = 100`) has training-statistics rows
+/// between its evaluation rows: learner statistics and `perf/sps`, no
+/// evaluation metrics or counters, one per 100-step interval crossed; each
+/// row's values are TensorBoard scalars at its step. (Flat SAC: a task is at
+/// most 2 episodes × 200 steps, so the 1200 steps between the two
+/// evaluations take at least three tasks.)
+#[test]
+fn training_statistics_rows_lie_between_evaluations() {
+    let dir = tmp("log-every");
+    run(eatc().args(train_args("gridworld-hunting", &dir)).args([
+        "--method",
+        "sac",
+        "--set",
+        "trainer.eval_every=1200",
+    ]));
+    let rows = metrics(&dir);
+    let dir = dir.as_path();
+    let steps = |r: &serde_json::Map<String, Value>| r["env_steps"].as_u64().unwrap();
+    let training: Vec<_> = rows.iter().filter(|r| !is_eval(r)).collect();
+    assert!(training.len() >= 2, "{} training rows", training.len());
+    for r in &training {
+        assert!(r.contains_key("perf/sps"), "{r:?}");
+        assert!(!r.contains_key("eg/infeasible_rate"), "{r:?}");
+        assert!(r.keys().all(|k| !k.starts_with("charts/")), "{r:?}");
+    }
+    for w in rows.windows(2) {
+        let (a, b) = (steps(&w[0]), steps(&w[1]));
+        assert!(
+            b / 100 > a / 100,
+            "rows at {a} then {b}: not a new interval"
+        );
+    }
+    // a training row strictly between two evaluation rows
+    let evals: Vec<u64> = rows.iter().filter(|r| is_eval(r)).map(steps).collect();
+    assert!(training.iter().any(|r| evals
+        .windows(2)
+        .any(|e| e[0] < steps(*r) && steps(*r) < e[1])));
+    let loss = "losses/agent_critic_loss";
+    let with_loss: Vec<(u64, f64)> = rows
+        .iter()
+        .filter_map(|r| Some((steps(r), r.get(loss)?.as_f64()?)))
+        .collect();
+    assert!(
+        training.iter().any(|r| r.contains_key(loss)),
+        "no training row has {loss}"
+    );
+    let scalars = event_scalars(dir);
+    let logged: Vec<(u64, f64)> = scalars
+        .iter()
+        .filter(|(t, _, _)| t == loss)
+        .map(|(_, s, v)| (*s, f64::from(*v)))
+        .collect();
+    assert_eq!(logged.len(), with_loss.len(), "{loss} scalars");
+    for ((s, v), (ws, wv)) in logged.iter().zip(&with_loss) {
+        assert_eq!(s, ws);
+        assert!((v - wv).abs() <= 1e-6 * wv.abs().max(1.0), "{v} vs {wv}");
+    }
+    let sps_steps: Vec<u64> = scalars
+        .iter()
+        .filter(|(t, _, _)| t == "perf/sps")
+        .map(|(_, s, _)| *s)
+        .collect();
+    assert_eq!(sps_steps, rows.iter().map(steps).collect::<Vec<_>>());
+    // the csv holds the evaluation rows only
+    let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), evals.len() + 1);
+}
+
 /// Metrics without the wall-clock ones, for run-to-run comparisons.
 fn deterministic(rows: Vec<serde_json::Map<String, Value>>) -> Vec<serde_json::Map<String, Value>> {
     rows.into_iter()
@@ -106,14 +305,15 @@ fn smoke_run_writes_a_complete_run_folder() {
         "charts/success_heldout_env",
         "charts/success_heldout_task",
         "eg/infeasible_rate",
-        "reach/replans",
+        "planner/replans",
         "planner/cost_measured_l0",
     ] {
         assert!(last.contains_key(key), "metrics lack {key}: {last:?}");
     }
-    // the csv has a header and a line per row
+    // the csv has a header and a line per evaluation row
+    let evals = rows.iter().filter(|r| is_eval(r)).count();
     let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
-    assert_eq!(csv.lines().count(), rows.len() + 1);
+    assert_eq!(csv.lines().count(), evals + 1);
     // eval on the finished run prints a report
     let ev = run(eatc().args(["eval", &dir.display().to_string(), "--episodes", "2"]));
     let report: Value = serde_json::from_slice(&ev.stdout).unwrap();
@@ -246,6 +446,9 @@ fn every_benchmark_trains_at_the_smoke_preset_with_every_method() {
                 method == "eatc",
                 "{env} {method}: generator proposals {proposals}"
             );
+            if method == "eatc" {
+                test_episode_animates(&dir);
+            }
             if method == "sac" && env == "arm" {
                 // a flat method has no tree to test with another depth
                 let out = eatc()

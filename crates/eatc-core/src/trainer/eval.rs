@@ -64,6 +64,26 @@ impl EvalEpisode {
     }
 }
 
+/// What a recorded test episode shows its observer at every frame
+/// ([`Trainer::eval_task_recorded`]).
+#[derive(Debug, Clone, Copy)]
+pub struct TestStep<'a> {
+    /// Environment steps of the episode so far (0: the start state).
+    pub step: usize,
+    /// Environment return so far.
+    pub ret: f32,
+    /// The sub-goal the agent pursues (the phase target for a key step).
+    pub goal: &'a [f32],
+    /// `goal` is the phase's target (a key step), not an interior sub-goal.
+    pub target: bool,
+    /// The phase the sub-goal belongs to.
+    pub phase: usize,
+    /// The sub-goal tree of every phase, per layer: layer k's points of all
+    /// phases in order (as [`super::TrainerState::last_tree`]); the agent
+    /// follows the last layer.
+    pub tree: &'a [Vec<Vec<f32>>],
+}
+
 /// The evaluation RNG of test episode `salt` of a run seeded `seed`: every
 /// method evaluates the same tasks with the same randomness, independent of
 /// the training RNG.
@@ -131,7 +151,7 @@ where
         evaluate_with(suite, seed, tasks, |task, rng| {
             let train_rng = std::mem::replace(&mut self.state.rng, rng.clone());
             let result = self
-                .eval_task_inner(task)
+                .eval_task_inner(task, &mut |_, _| {})
                 .map(|e| e.with_progress_of(&self.env));
             self.state.rng = train_rng;
             result
@@ -140,15 +160,33 @@ where
 
     /// One test episode of the test protocol on `task`, with evaluation RNG `salt`.
     pub fn eval_task(&mut self, task: TaskRef, salt: u64) -> Result<EvalEpisode, TrainError> {
+        self.eval_task_recorded(task, salt, &mut |_, _| {})
+    }
+
+    /// [`Trainer::eval_task`] showing the environment to `on_step` at the
+    /// start state and after every step, with the sub-goal pursued and the
+    /// tree ([`TestStep`]): the test protocol itself, recorded (the
+    /// evaluation of split index `i` uses `salt = i`, as
+    /// [`Trainer::evaluate`] does).
+    pub fn eval_task_recorded(
+        &mut self,
+        task: TaskRef,
+        salt: u64,
+        on_step: &mut dyn FnMut(&E, &TestStep<'_>),
+    ) -> Result<EvalEpisode, TrainError> {
         let train_rng = std::mem::replace(&mut self.state.rng, eval_rng(self.seed, salt));
         let result = self
-            .eval_task_inner(task)
+            .eval_task_inner(task, on_step)
             .map(|e| e.with_progress_of(&self.env));
         self.state.rng = train_rng;
         result
     }
 
-    fn eval_task_inner(&mut self, task: TaskRef) -> Result<EvalEpisode, TrainError> {
+    fn eval_task_inner(
+        &mut self,
+        task: TaskRef,
+        on_step: &mut dyn FnMut(&E, &TestStep<'_>),
+    ) -> Result<EvalEpisode, TrainError> {
         let spec = self.env.spec().clone();
         let gd = spec.goal.flat_dim();
         let mut obs = vec![0.0; spec.observation.flat_dim()];
@@ -174,6 +212,22 @@ where
         let seq = Self::layer_items(&trees, depth);
         let budget = subtask_budget(&self.env, depth);
         let mut ep = EvalEpisode::default();
+        let tree: Vec<Vec<Vec<f32>>> = (0..=depth)
+            .map(|k| trees.iter().flat_map(|t| t.layer_points(k)).collect())
+            .collect();
+        if let Some(first) = seq.first() {
+            on_step(
+                &self.env,
+                &TestStep {
+                    step: 0,
+                    ret: 0.0,
+                    goal: &first.goal,
+                    target: first.target,
+                    phase: first.phase,
+                    tree: &tree,
+                },
+            );
+        }
         for item in &seq {
             if self.env.phase() > item.phase {
                 continue; // the phase is done: its remaining sub-goals are moot
@@ -183,14 +237,36 @@ where
             // phase or the horizon ends it, so the agent is never sent on to
             // the next phase's sub-goals while the environment still waits
             let b = if item.target { spec.horizon } else { budget };
-            let r = self.run_subtask(&super::Subtask {
-                goal: &item.goal,
-                target: item.target,
-                next_goal: None,
-                budget: b,
-                layer: depth,
-                learn: None,
-            });
+            let (steps0, ret0) = (ep.steps, ep.ret);
+            let mut k = 0;
+            let r = super::run_subtask_observed(
+                &mut self.env,
+                &mut self.agent,
+                &mut self.state.rng,
+                &super::Subtask {
+                    goal: &item.goal,
+                    target: item.target,
+                    next_goal: None,
+                    budget: b,
+                    layer: depth,
+                    learn: None,
+                },
+                &mut |_| {},
+                &mut |env, ret| {
+                    k += 1;
+                    on_step(
+                        env,
+                        &TestStep {
+                            step: steps0 + k,
+                            ret: ret0 + ret,
+                            goal: &item.goal,
+                            target: item.target,
+                            phase: item.phase,
+                            tree: &tree,
+                        },
+                    )
+                },
+            );
             ep.ret += r.reward;
             ep.steps += r.steps;
             ep.collided |= r.collided;

@@ -30,8 +30,10 @@ mod teacher;
 mod tests;
 
 pub use config::{GeneratorReward, Method, TrainerConfig};
-pub use eval::{eval_rng, evaluate_with, EvalEpisode, EvalReport, SplitReport};
-pub use rollout::{flat_episode, run_subtask, Storage, Subtask, SubtaskResult};
+pub use eval::{eval_rng, evaluate_with, EvalEpisode, EvalReport, SplitReport, TestStep};
+pub use rollout::{
+    flat_episode, run_subtask, run_subtask_observed, Storage, Subtask, SubtaskResult,
+};
 pub use strategy::{load_json, load_part, save_json, save_part, Strategy};
 pub use teacher::{EpisodeOutcome, Teacher};
 

@@ -106,6 +106,20 @@ pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     task: &Subtask<'_>,
     sink: &mut dyn FnMut(&Transition<'_>),
 ) -> SubtaskResult {
+    run_subtask_observed(env, agent, rng, task, sink, &mut |_, _| {})
+}
+
+/// [`run_subtask`] that also shows the environment to `on_step` after every
+/// step, with the environment reward of the sub-task so far (for recording
+/// an episode; it must not change the environment).
+pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
+    env: &mut E,
+    agent: &mut A,
+    rng: &mut Rng,
+    task: &Subtask<'_>,
+    sink: &mut dyn FnMut(&Transition<'_>),
+    on_step: &mut dyn FnMut(&E, f32),
+) -> SubtaskResult {
     let spec = env.spec();
     let (od, gd, ad) = (
         spec.observation.flat_dim(),
@@ -156,6 +170,7 @@ pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             !advanced && env.subgoal_reached(&achieved, goal)
         };
         reward_sum += out.reward;
+        on_step(&*env, reward_sum);
         if let Some(store) = task.learn {
             let bonus = match (reached_goal, out.success) {
                 (false, _) => 0.0,
