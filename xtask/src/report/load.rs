@@ -50,13 +50,21 @@ pub(super) fn row_get(row: &Map<String, Value>, key: &str) -> Option<f64> {
 /// `eg/…`.
 pub(super) fn current_key(old: &str) -> Option<String> {
     let (component, name) = old.split_once('/')?;
-    let (component, name) = match (component, name) {
-        ("train", n) => return Some(format!("charts/train_{n}")),
-        ("reach", "replans") => return Some("planner/replans".into()),
-        ("agent", n) if n.starts_with("teacher_") => ("eg", &n["teacher_".len()..]),
-        ("agent", n) if n.starts_with("poet_") => ("eg", n),
-        ("eg", n) if n.starts_with("eg_") => return Some(format!("eg/poet_{}", &n[3..])),
-        ("agent" | "planner" | "eg", n) if n.ends_with("_loss") => (component, n),
+    let (component, name) = match component {
+        "train" => return Some(format!("charts/train_{name}")),
+        "reach" if name == "replans" => return Some("planner/replans".into()),
+        "agent" => match (name.strip_prefix("teacher_"), name.starts_with("poet_")) {
+            (Some(rest), _) => ("eg", rest),
+            (None, true) => ("eg", name),
+            (None, false) if name.ends_with("_loss") => ("agent", name),
+            _ => return None,
+        },
+        "eg" => match name.strip_prefix("eg_") {
+            Some(rest) => return Some(format!("eg/poet_{rest}")),
+            None if name.ends_with("_loss") => ("eg", name),
+            None => return None,
+        },
+        "planner" if name.ends_with("_loss") => ("planner", name),
         _ => return None,
     };
     Some(if name.ends_with("_loss") {
