@@ -788,10 +788,10 @@ mod tests {
         Teacher::<PointEnv>::prepare(&mut a, &mut env, &mut rng);
         let dir = std::env::temp_dir().join(format!("eatc-alp-gmm-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        Teacher::<PointEnv>::save(&a, &dir).unwrap();
+        eatc_core::Persist::save(&a, &dir).unwrap();
         let mut b =
             AlpGmm::new(AlpGmmConfig::default(), false, &env, &mut rng_from_seed(99)).unwrap();
-        Teacher::<PointEnv>::load(&mut b, &dir).unwrap();
+        eatc_core::Persist::load(&mut b, &dir).unwrap();
         assert_eq!(b.gmm(), a.gmm());
         assert_eq!(b.history, a.history);
         // the same samples, the same records, the same next fit (at 500)
@@ -813,10 +813,10 @@ mod tests {
         let mut other = AlpGmm::new(AlpGmmConfig::default(), false, &env, &mut rng).unwrap();
         other.theta_low.push(0.0);
         other.theta_width.push(1.0);
-        let e = Teacher::<PointEnv>::load(&mut other, &dir).unwrap_err();
+        let e = eatc_core::Persist::load(&mut other, &dir).unwrap_err();
         assert!(e.to_string().contains("with 4 parameters"), "{e}");
         std::fs::write(dir.join(FILE), "{\"version\": 1").unwrap();
-        assert!(Teacher::<PointEnv>::load(&mut b, &dir).is_err());
+        assert!(eatc_core::Persist::load(&mut b, &dir).is_err());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

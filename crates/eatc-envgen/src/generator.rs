@@ -395,6 +395,7 @@ mod tests {
                 ..EnvGenConfig::default().a2c
             },
             probe_rate: 0.0,
+            min_batch: 1,
         };
         let (h, r) = categorical_toy(sb3, 600);
         assert!(

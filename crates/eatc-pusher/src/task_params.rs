@@ -97,6 +97,8 @@ impl PusherEnv {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::arm_chain;
+    use crate::geometry::dist;
     use crate::observation::obs_dim;
     use crate::PusherConfig;
     use eatc_core::{rng_from_seed, Env, EnvParams, GoalEnv, Restore, Split, TaskRef};

@@ -30,6 +30,9 @@ pub trait Strategy: Persist {
     fn evaluate(&mut self, tasks: usize) -> Result<EvalReport, TrainError>;
     /// Counters since the last call (and reset them).
     fn take_counters(&mut self) -> Counters;
+    /// The counters since the last [`Strategy::take_counters`], left as
+    /// they are (for training-statistics rows between evaluations).
+    fn counters(&self) -> &Counters;
 }
 
 /// Write `value` as JSON to `dir/name`.
@@ -111,6 +114,9 @@ where
     }
     fn take_counters(&mut self) -> Counters {
         Trainer::take_counters(self)
+    }
+    fn counters(&self) -> &Counters {
+        &self.state().counters
     }
 }
 
