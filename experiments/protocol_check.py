@@ -72,7 +72,7 @@ def main():
                     cell.setdefault(split, {}).setdefault(metric, []).append(rep[split][metric])
         print(f"evaluated {run}", file=sys.stderr)
     lines = [
-        f"Same agents, two test protocols ({a.episodes} tasks per split, final checkpoints of `{a.sweep}`).",
+        f"Same agents, three test protocols ({a.episodes} tasks per split, final checkpoints of `{a.sweep}`).",
         "`tree` = the run's own sub-goal tree (docs/DESIGN.md §2 test protocol); `bisect` = `eatc eval --tree bisect` "
         "(the untrained planner's tree, same agent); `flat` = `eatc eval --depth 0`.",
         "",

@@ -344,8 +344,8 @@ pub fn run<S: Strategy + ?Sized>(
             events.scalars(tr.env_steps(), &tensorboard_scalars(&row))?;
             ls.rows += 1;
             ls.next_eval = (tr.env_steps() / cfg.eval_every + 1) * cfg.eval_every;
-            if cfg.log_every > 0 {
-                ls.next_log = (tr.env_steps() / cfg.log_every + 1) * cfg.log_every;
+            if let Some(k) = tr.env_steps().checked_div(cfg.log_every) {
+                ls.next_log = (k + 1) * cfg.log_every;
             }
             pb.set_message(format!(
                 "success(new envs) {:.2}  steps/s {:.0}",

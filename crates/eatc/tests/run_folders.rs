@@ -98,14 +98,13 @@ fn a_replay_buffer_too_large_for_memory_is_an_error_naming_its_key() {
     // a capacity the config accepts (<= 1e8) times the gridworld agent's
     // input width: over the replay limit, an error naming the key, value and
     // bytes (the continuous SAC's key: `wiring::tests`)
-    for (env, key) in [("gridworld-hunting", "discrete_sac.buffer_capacity")] {
-        let dir = tmp(&format!("replay-{env}"));
-        let set = format!("{key}=100000000");
-        let t = failed(&mut train(env, &dir, &["--set", &set]));
-        assert!(t.contains(&format!("{key} = 100000000")), "{env}: {t}");
-        assert!(t.contains("bytes") && t.contains("MAX_REPLAY_BYTES"), "{t}");
-        assert!(!dir.exists(), "{env} left {}", dir.display());
-    }
+    let (env, key) = ("gridworld-hunting", "discrete_sac.buffer_capacity");
+    let dir = tmp(&format!("replay-{env}"));
+    let set = format!("{key}=100000000");
+    let t = failed(&mut train(env, &dir, &["--set", &set]));
+    assert!(t.contains(&format!("{key} = 100000000")), "{env}: {t}");
+    assert!(t.contains("bytes") && t.contains("MAX_REPLAY_BYTES"), "{t}");
+    assert!(!dir.exists(), "{env} left {}", dir.display());
 }
 
 #[test]

@@ -222,9 +222,9 @@ fn training_statistics_rows_lie_between_evaluations() {
     }
     // a training row strictly between two evaluation rows
     let evals: Vec<u64> = rows.iter().filter(|r| is_eval(r)).map(steps).collect();
-    assert!(training.iter().any(|r| evals
-        .windows(2)
-        .any(|e| e[0] < steps(*r) && steps(*r) < e[1])));
+    assert!(training
+        .iter()
+        .any(|r| evals.windows(2).any(|e| e[0] < steps(r) && steps(r) < e[1])));
     let loss = "losses/agent_critic_loss";
     let with_loss: Vec<(u64, f64)> = rows
         .iter()
