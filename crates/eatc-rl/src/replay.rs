@@ -135,7 +135,9 @@ impl ReplayBuffer {
     ) -> Result<Self, RlError> {
         assert!(capacity > 0, "ReplayBuffer: capacity must be > 0");
         let row = row_floats(obs_dim, action_dim, goal_dim).unwrap_or(usize::MAX);
-        let bytes = (capacity as u128) * (row as u128) * 4;
+        let bytes = (capacity as u128)
+            .saturating_mul(row as u128)
+            .saturating_mul(4);
         let too_large = |reason| RlError::ReplayTooLarge {
             capacity,
             row_floats: row,

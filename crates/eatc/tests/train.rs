@@ -533,7 +533,12 @@ fn every_baseline_trains_on_every_benchmark_at_the_smoke_preset() {
             }
             let proposals: f64 = rows
                 .iter()
-                .map(|r| r["eg/proposals"].as_f64().unwrap_or(0.0))
+                // training-statistics rows hold no counters
+                .map(|r| {
+                    r.get("eg/proposals")
+                        .and_then(|v| v.as_f64())
+                        .unwrap_or(0.0)
+                })
                 .sum();
             assert_eq!(
                 proposals > 0.0,
