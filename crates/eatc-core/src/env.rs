@@ -305,6 +305,14 @@ pub trait Restore {
     fn restore_state(&mut self, state: &Self::State);
 }
 
+/// The geometric midpoint of `a` and `b`, written to `out` (the bisecting
+/// prior of the planner).
+pub fn midpoint(a: &[f32], b: &[f32], out: &mut [f32]) {
+    for ((o, x), y) in out.iter_mut().zip(a).zip(b) {
+        *o = 0.5 * (x + y);
+    }
+}
+
 /// Euclidean distance of two equal-length slices.
 pub fn euclidean(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len(), "euclidean: length mismatch");

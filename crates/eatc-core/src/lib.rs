@@ -35,8 +35,8 @@ pub mod trainer;
 mod tree;
 
 pub use env::{
-    euclidean, Env, EnvParams, EnvSpec, GoalEnv, Perturbable, Perturbation, Restore, Split,
-    StepOutcome, SuiteSpec, TaskRef,
+    euclidean, midpoint, Env, EnvParams, EnvSpec, GoalEnv, Perturbable, Perturbation, Restore,
+    Split, StepOutcome, SuiteSpec, TaskRef,
 };
 pub use policy::{
     ActMode, Agent, EnvGenerator, MidpointSample, Persist, PersistError, Planner, SegmentRecord,

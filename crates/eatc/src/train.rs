@@ -99,11 +99,7 @@ pub fn metrics_row(
     eval: &EvalReport,
     c: &Counters,
 ) -> Map<String, Value> {
-    let mut row = Map::new();
-    row.insert("env_steps".into(), env_steps.into());
-    row.insert("episodes".into(), episodes.into());
-    put(&mut row, "wall_time", wall);
-    put(&mut row, "perf/sps", sps);
+    let mut row = row_head(env_steps, episodes, wall, sps);
     for (name, r) in [
         ("heldout_env", &eval.heldout_env),
         ("heldout_task", &eval.heldout_task),
@@ -240,12 +236,19 @@ pub fn training_row(
     sps: f64,
     c: &Counters,
 ) -> Map<String, Value> {
+    let mut row = row_head(env_steps, episodes, wall, sps);
+    learner_stats(&mut row, c);
+    row
+}
+
+/// The columns every metrics row starts with: steps, episodes, wall time
+/// and throughput.
+fn row_head(env_steps: u64, episodes: u64, wall: f64, sps: f64) -> Map<String, Value> {
     let mut row = Map::new();
     row.insert("env_steps".into(), env_steps.into());
     row.insert("episodes".into(), episodes.into());
     put(&mut row, "wall_time", wall);
     put(&mut row, "perf/sps", sps);
-    learner_stats(&mut row, c);
     row
 }
 

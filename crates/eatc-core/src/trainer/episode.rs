@@ -367,9 +367,7 @@ where
                         &mut g,
                     );
                     if g.iter().any(|v| !v.is_finite()) {
-                        for ((gi, a), b) in g.iter_mut().zip(&achieved).zip(&goal) {
-                            *gi = 0.5 * (a + b);
-                        }
+                        crate::midpoint(&achieved, &goal, &mut g);
                     }
                     self.env.project_subgoal(&mut g);
                     let temp = Item {
@@ -429,9 +427,7 @@ where
         for k in 1..=tree.depth() {
             let mids: Vec<_> = b.layer_midpoints(k).collect();
             for (l, m, r) in mids {
-                for ((gi, x), y) in g.iter_mut().zip(b.point(l)).zip(b.point(r)) {
-                    *gi = 0.5 * (x + y);
-                }
+                crate::midpoint(b.point(l), b.point(r), &mut g);
                 self.env.project_subgoal(&mut g);
                 b.set(m, &g);
             }

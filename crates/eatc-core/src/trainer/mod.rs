@@ -335,9 +335,7 @@ where
                 // a midpoint's parents are its layer-(k-1) neighbours l and r
                 let (a, b) = (tree.point(l).to_vec(), tree.point(r).to_vec());
                 if !train && self.cfg.test_tree == TestTree::Bisect {
-                    for ((ri, ai), bi) in raw.iter_mut().zip(&a).zip(&b) {
-                        *ri = 0.5 * (ai + bi);
-                    }
+                    crate::midpoint(&a, &b, &mut raw);
                 } else {
                     self.planner
                         .propose(&a, &b, ctx, mode, &mut self.state.rng, &mut raw);
@@ -345,9 +343,7 @@ where
                 g.copy_from_slice(&raw);
                 if g.iter().any(|v| !v.is_finite()) {
                     // a diverged planner must not poison the environment
-                    for ((gi, ai), bi) in g.iter_mut().zip(&a).zip(&b) {
-                        *gi = 0.5 * (ai + bi);
-                    }
+                    crate::midpoint(&a, &b, &mut g);
                 }
                 self.env.project_subgoal(&mut g);
                 tree.set(m, &g);
