@@ -121,8 +121,10 @@ fn planner_measured_cost_falls_on_a_gridworld_task() {
     // them, to sub-goals like (94, -58) on the 10 x 10 grid; it is squashed
     // into the box since.) Since phase-1 and phase-2 sub-goals count only
     // when the agent carries the phase's object, the six runs' summed cost
-    // falls to 0.943 of the first block (it was below 0.93 when any visit of
-    // the cell counted); the bound is 0.95.
+    // fell to 0.943 of the first block; with the planner's pull toward the
+    // bisecting prior (`PlannerConfig::prior_weight` = 0.1, which keeps
+    // REINFORCE's noise from walking the mean off the path) it falls to
+    // 0.842. The bound, 0.9, fails without the pull.
     let mut ratios = Vec::new();
     for grid_seed in [3, 4, 5] {
         for planner_seed in [1, 2] {
@@ -137,8 +139,9 @@ fn planner_measured_cost_falls_on_a_gridworld_task() {
     let first: f64 = ratios.iter().map(|r| r.2).sum();
     let last: f64 = ratios.iter().map(|r| r.3).sum();
     let ratio = last / first;
+    eprintln!("summed bottom-layer cost {first:.0} -> {last:.0} ({ratio:.3})");
     assert!(
-        ratio < 0.95,
+        ratio < 0.9,
         "bottom-layer measured cost, summed over the runs: {first:.0} -> {last:.0} ({ratio:.3})\n{}",
         report.join("\n")
     );

@@ -46,6 +46,15 @@ pub struct PlannerConfig {
     pub prior_steps_per_unit: f32,
     /// Gradient-norm clip. Default 1.0.
     pub max_grad_norm: f32,
+    /// Weight λ of the pull toward the bisecting prior: the policy loss adds
+    /// `λ · mean ‖offset‖²`, the offset of the mean from the midpoint before
+    /// the squashing (a KL penalty toward the untrained planner, whose
+    /// Gaussians share the policy's std). Without it, REINFORCE with
+    /// batch-normalised advantages under Adam takes steps of the same size
+    /// whether the costs carry a signal or are noise, and the mean drifts off
+    /// the path on noise alone (docs/DECISIONS.md). 0 turns it off. Default
+    /// 1.0.
+    pub prior_weight: f32,
 }
 
 impl Default for PlannerConfig {
@@ -66,6 +75,7 @@ impl Default for PlannerConfig {
             cost_warmup_steps: 100,
             prior_steps_per_unit: 0.0,
             max_grad_norm: 1.0,
+            prior_weight: 0.1,
         }
     }
 }
@@ -117,6 +127,13 @@ impl PlannerConfig {
                 "must be finite and >= 0 (0: 1 / goal tolerance)",
             );
         }
+        if !(self.prior_weight.is_finite() && self.prior_weight >= 0.0) {
+            return bad(
+                "prior_weight",
+                self.prior_weight,
+                "must be finite and >= 0 (0: no pull toward the midpoint)",
+            );
+        }
         if !(self.max_grad_norm.is_finite() && self.max_grad_norm > 0.0) {
             return bad(
                 "max_grad_norm",
@@ -136,13 +153,14 @@ mod tests {
     fn every_bad_value_is_named() {
         PlannerConfig::default().validate().unwrap();
         type Case = (&'static str, fn(&mut PlannerConfig));
-        let cases: [Case; 9] = [
+        let cases: [Case; 10] = [
             ("planner.lr = NaN", |c| c.lr = f32::NAN),
             ("planner.cost_lr = -1", |c| c.cost_lr = -1.0),
             ("planner.max_grad_norm = NaN", |c| {
                 c.max_grad_norm = f32::NAN
             }),
             ("planner.cost_batch = 0", |c| c.cost_batch = 0),
+            ("planner.prior_weight = -1", |c| c.prior_weight = -1.0),
             ("planner.hidden = []", |c| c.hidden.clear()),
             ("planner.policy_steps = 0", |c| c.policy_steps = 0),
             ("planner.baseline_decay = 1", |c| c.baseline_decay = 1.0),

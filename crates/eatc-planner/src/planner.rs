@@ -235,6 +235,7 @@ impl PathPlanner {
             }
         }
         let mut loss_v = 0.0;
+        let mut offset_sq = f32::NAN;
         for _ in 0..self.cfg.policy_steps {
             let g = &mut self.graph;
             g.clear();
@@ -265,7 +266,18 @@ impl PathPlanner {
             let logp = g.sum_per_row(t);
             let a = g.constant(&adv, n, 1);
             let w = g.mul(a, logp);
-            let loss = g.mean_all(w);
+            let pg = g.mean_all(w);
+            // the pull toward the bisecting prior (PlannerConfig::prior_weight)
+            let loss = if self.cfg.prior_weight > 0.0 {
+                let o2 = g.square(off);
+                let o2 = g.sum_per_row(o2);
+                let reg = g.mean_all(o2);
+                offset_sq = g.scalar(reg);
+                let reg = g.mul_scalar(reg, self.cfg.prior_weight);
+                g.add(pg, reg)
+            } else {
+                pg
+            };
             loss_v = g.scalar(loss);
             check("policy loss", loss_v, self.book.policy_updates)?;
             self.pi.zero_grad();
@@ -276,6 +288,9 @@ impl PathPlanner {
         }
         self.feats = x;
         stats.set("policy_loss", loss_v as f64);
+        if offset_sq.is_finite() {
+            stats.set("offset_sq", offset_sq as f64);
+        }
         stats.set("log_std", self.mean_log_std() as f64);
         for (k, b) in self.book.baselines.iter().enumerate() {
             if let Some(b) = b {
@@ -520,6 +535,65 @@ mod tests {
             after < 0.5 * before,
             "cost {before} -> {after} (mean {det:?})"
         );
+    }
+
+    /// Mean distance of the deterministic proposal from the midpoint after
+    /// `updates` REINFORCE updates on costs that are pure noise (independent
+    /// of the sub-goal), over a few segments.
+    fn drift_on_noise(prior_weight: f32, updates: usize) -> f32 {
+        let mut rng = eatc_core::rng_from_seed(7);
+        let mut p = PathPlanner::new(
+            PlannerConfig {
+                prior_weight,
+                ..Default::default()
+            },
+            &Space::uniform_box(2, 0.0, 1.0),
+            1,
+            0.05,
+            &mut rng,
+        )
+        .unwrap();
+        let segs = [
+            ([0.1f32, 0.1], [0.9f32, 0.9]),
+            ([0.2, 0.8], [0.8, 0.2]),
+            ([0.5, 0.1], [0.5, 0.9]),
+        ];
+        for _ in 0..updates {
+            let mut mids = Vec::new();
+            for (a, b) in &segs {
+                let mut g = [0.0; 2];
+                p.propose(a, b, &[0.0], ActMode::Explore, &mut rng, &mut g);
+                mids.push(MidpointSample {
+                    a: a.to_vec(),
+                    b: b.to_vec(),
+                    ctx: vec![0.0],
+                    sample: g.to_vec(),
+                    layer: 1,
+                    cost: 100.0 * rng.random::<f32>(),
+                });
+            }
+            p.train(&mids, &[], &mut rng).unwrap();
+        }
+        let mut d = 0.0;
+        for (a, b) in &segs {
+            let (mut g, mut m) = ([0.0; 2], [0.0; 2]);
+            p.propose(a, b, &[0.0], ActMode::Deterministic, &mut rng, &mut g);
+            eatc_core::midpoint(a, b, &mut m);
+            d += eatc_core::euclidean(&g, &m);
+        }
+        d / segs.len() as f32
+    }
+
+    /// Costs that say nothing about the sub-goal must not walk the planner
+    /// off the path: the pull toward the bisecting prior keeps its mean near
+    /// the midpoint, where without it the same noise moves it far away.
+    #[test]
+    fn noise_costs_leave_the_planner_near_the_midpoint() {
+        let with = drift_on_noise(PlannerConfig::default().prior_weight, 20_000);
+        let without = drift_on_noise(0.0, 20_000);
+        eprintln!("drift from the midpoint on noise: {with} with the prior pull, {without} without");
+        assert!(with < 0.03, "drift {with} with the prior pull");
+        assert!(without > 3.0 * with, "drift {without} without the pull, {with} with");
     }
 
     #[test]

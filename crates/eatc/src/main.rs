@@ -127,7 +127,7 @@ struct TrainArgs {
     /// Method (see the README's "Methods"); one of `Method::ALL`.
     #[arg(long, value_parser = parse_method, help = method_help())]
     method: Option<eatc_core::trainer::Method>,
-    /// Size preset: smoke (seconds), small (minutes), paper (the paper's budgets).
+    /// Size preset: smoke (seconds), small (minutes), medium (1M steps, about 20 minutes a run), paper (the paper's budgets).
     #[arg(long, value_enum, default_value = "small")]
     preset: config::Preset,
     /// A TOML file of config overrides (sections as in a run's config.toml).
