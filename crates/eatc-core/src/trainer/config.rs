@@ -168,6 +168,33 @@ impl TestTree {
     }
 }
 
+/// Which layers of the sub-goal tree one training episode runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LayerSchedule {
+    /// Every layer, bottom-up from K to 0 (Alg. 5): K + 1 passes over each
+    /// sampled task. Default (the paper's).
+    #[default]
+    All,
+    /// One layer per episode, drawn uniformly from the layers the method
+    /// trains on: one pass per task, so a planner method sees as many
+    /// layouts per environment step as a flat one, and the sub-goal tree's
+    /// layers are mixed over tasks instead of stacked on each. Midpoints of
+    /// layers finer than the one run are charged by the cost model, coarser
+    /// ones by the sums of the run layer's segments (docs/DECISIONS.md).
+    One,
+}
+
+impl LayerSchedule {
+    /// The config spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            LayerSchedule::All => "all",
+            LayerSchedule::One => "one",
+        }
+    }
+}
+
 /// Trainer settings. Every field has the paper's value (or the documented
 /// choice where the paper is silent) as its default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -218,6 +245,9 @@ pub struct TrainerConfig {
     /// The test protocol's tree. Default `planner`.
     #[serde(default)]
     pub test_tree: TestTree,
+    /// Which layers a training episode runs. Default `all`.
+    #[serde(default)]
+    pub layers: LayerSchedule,
 }
 
 impl Default for TrainerConfig {
@@ -239,6 +269,7 @@ impl Default for TrainerConfig {
             generator_reward: GeneratorReward::TimeCost,
             hindsight: 0,
             test_tree: TestTree::Planner,
+            layers: LayerSchedule::All,
         }
     }
 }

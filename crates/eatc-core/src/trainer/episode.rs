@@ -2,6 +2,8 @@
 //! with the generator and REACH (Alg. 5), and the planner's credit assignment.
 
 use super::{subtask_budget, EpisodeOutcome, SubtaskResult, Trainer};
+use super::LayerSchedule;
+use rand::Rng as _;
 use crate::{
     ActMode, Agent, EnvGenerator, MidpointSample, Perturbable, Perturbation, Planner, Restore,
     SegmentRecord, TaskRef, TrainError,
@@ -133,11 +135,17 @@ where
         } else {
             depth
         };
-        for k in (lowest..=depth).rev() {
+        // the layers this episode runs, in order; the last is the hardest
+        let layers: Vec<usize> = match self.cfg.layers {
+            LayerSchedule::All => (lowest..=depth).rev().collect(),
+            LayerSchedule::One => vec![self.state.rng.random_range(lowest..=depth)],
+        };
+        let hardest = layers[layers.len() - 1];
+        for &k in &layers {
             let (solved, costs) = self.run_layer(k, &trees, &e0, &ctx)?;
             measured[k] = costs.costs;
             unexecuted[k] = costs.unexecuted;
-            if k == lowest {
+            if k == hardest {
                 solved0 = solved;
                 ret0 = costs.ret;
             }
@@ -158,12 +166,13 @@ where
                 .layer_costs
                 .resize(depth + 1, (0.0, 0.0, 0));
         }
-        if lowest > 0 {
-            // SGT-PG: a coarser segment's cost is the sum of the bottom-layer
-            // segments it spans, where all of them ran
-            for k in 0..lowest {
-                let span = 1usize << (depth - k);
-                measured[k] = measured[depth]
+        if hardest > 0 {
+            // SGT-PG (only the bottom layer runs) and the one-layer schedule:
+            // a coarser segment's cost is the sum of the run layer's segments
+            // it spans, where all of them ran
+            for k in 0..hardest {
+                let span = 1usize << (hardest - k);
+                measured[k] = measured[hardest]
                     .iter()
                     .map(|bottom| {
                         bottom
@@ -182,7 +191,7 @@ where
         // Fig. 5b); a segment the layer never reached counts as failed (or 0
         // when the task was solved first), so the measured cost needs no model
         let bisections: Vec<_> = trees.iter().map(|t| self.bisection(t)).collect();
-        for k in lowest..=depth {
+        for &k in &layers {
             let (mut meas, mut pred) = (0.0f64, 0.0f64);
             for (phase, tree) in trees.iter().enumerate() {
                 for (seg, (a, b)) in tree.layer_segments(k).enumerate() {

@@ -85,6 +85,42 @@ fn episode_builds_every_layer_and_records_planner_data() {
         .all(|m| m.cost > 0.0 && m.cost.is_finite()));
 }
 
+#[test]
+fn the_one_layer_schedule_runs_a_single_layer_per_task_and_covers_all_layers() {
+    let mut tr = trainer(Method::Eatc, 2);
+    tr.cfg.layers = LayerSchedule::One;
+    let mut seen = std::collections::BTreeSet::new();
+    for _ in 0..30 {
+        tr.train_task().unwrap();
+        // the segments recorded by this episode all belong to one layer
+        let layers: std::collections::BTreeSet<_> = tr
+            .state()
+            .segments
+            .iter()
+            .rev()
+            .take_while(|s| s.layer == tr.state().segments.back().unwrap().layer)
+            .map(|s| s.layer)
+            .collect();
+        assert_eq!(layers.len(), 1);
+        seen.insert(tr.state().segments.back().unwrap().layer);
+        // every midpoint still gets a finite cost (measured, summed or modelled)
+        assert!(tr
+            .state()
+            .midpoints
+            .iter()
+            .all(|m| m.cost > 0.0 && m.cost.is_finite()));
+    }
+    assert_eq!(seen.into_iter().collect::<Vec<_>>(), vec![0, 1, 2]);
+    // one pass per task: far fewer steps per task than the bottom-up schedule
+    let one = tr.env_steps() as f64 / 30.0;
+    let mut all = trainer(Method::Eatc, 2);
+    for _ in 0..30 {
+        all.train_task().unwrap();
+    }
+    let every = all.env_steps() as f64 / 30.0;
+    assert!(one < 0.6 * every, "steps per task: one layer {one}, all {every}");
+}
+
 /// An agent that never moves: every sub-task fails.
 #[derive(Default)]
 struct StuckAgent;
