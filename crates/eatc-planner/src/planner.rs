@@ -591,9 +591,14 @@ mod tests {
     fn noise_costs_leave_the_planner_near_the_midpoint() {
         let with = drift_on_noise(PlannerConfig::default().prior_weight, 20_000);
         let without = drift_on_noise(0.0, 20_000);
-        eprintln!("drift from the midpoint on noise: {with} with the prior pull, {without} without");
+        eprintln!(
+            "drift from the midpoint on noise: {with} with the prior pull, {without} without"
+        );
         assert!(with < 0.03, "drift {with} with the prior pull");
-        assert!(without > 3.0 * with, "drift {without} without the pull, {with} with");
+        assert!(
+            without > 3.0 * with,
+            "drift {without} without the pull, {with} with"
+        );
     }
 
     #[test]

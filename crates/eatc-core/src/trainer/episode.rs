@@ -1,13 +1,13 @@
 //! One training episode: top-down construction (Alg. 4), bottom-up traversal
 //! with the generator and REACH (Alg. 5), and the planner's credit assignment.
 
-use super::{subtask_budget, EpisodeOutcome, SubtaskResult, Trainer};
 use super::LayerSchedule;
-use rand::Rng as _;
+use super::{subtask_budget, EpisodeOutcome, SubtaskResult, Trainer};
 use crate::{
     ActMode, Agent, EnvGenerator, MidpointSample, Perturbable, Perturbation, Planner, Restore,
     SegmentRecord, TaskRef, TrainError,
 };
+use rand::Rng as _;
 
 /// One entry of a layer's working sequence of sub-goals.
 #[derive(Debug, Clone)]
@@ -301,11 +301,14 @@ where
                     }
                 }
                 let item = seq[idx].clone();
-                // a key step with a task going on bootstraps into the next goal
-                let next_goal = match seq.get(idx + 1) {
-                    Some(next) if item.target => Some(next.goal.as_slice()),
-                    _ => None,
-                };
+                // when this sub-task's phase advances with the task going on
+                // (its key step reached, or passed while pursuing an interior
+                // sub-goal) the transition bootstraps into the goal pursued
+                // next: the next phase's first sub-goal
+                let next_goal = seq[idx + 1..]
+                    .iter()
+                    .find(|next| next.phase > item.phase)
+                    .map(|next| next.goal.as_slice());
                 let storage = self.cfg.storage();
                 let r = self.run_subtask(&super::Subtask {
                     goal: &item.goal,

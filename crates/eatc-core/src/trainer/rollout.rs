@@ -13,10 +13,11 @@
 //!   critics see values of order 1 whatever the environment's units.
 //!
 //! Bootstrapping: reaching an interior sub-goal ends its sub-task (a true
-//! terminal for the learner, as in goal-conditioned RL). Reaching a phase
-//! target (a key step) ends nothing: when the caller names the goal the agent
-//! pursues next ([`Subtask::next_goal`]), the transition bootstraps from the
-//! next input built with that goal, so value flows back from later phases
+//! terminal for the learner, as in goal-conditioned RL). Advancing the phase
+//! (a key step, whether it is the sub-task's target or is passed on the way to
+//! an interior sub-goal) ends nothing: when the caller names the goal the
+//! agent pursues next ([`Subtask::next_goal`]), the transition bootstraps from
+//! the next input built with that goal, so value flows back from later phases
 //! into how a key step is approached (the pusher's object is approached from
 //! the side it must be pushed from).
 
@@ -54,8 +55,13 @@ pub struct Subtask<'a> {
     /// `goal` is the current phase's target: reached when the environment
     /// advances its phase (a key step may need an action), not by distance.
     pub target: bool,
-    /// The goal the agent pursues after a reached phase target, if the task
-    /// goes on; learning transitions bootstrap across the key step with it.
+    /// The goal the agent pursues once this sub-task's phase advances (its
+    /// target reached, or the key step passed on the way to an interior
+    /// sub-goal), if the task goes on; learning transitions bootstrap across
+    /// the key step with it. Without it, a step that advances the phase
+    /// during an interior sub-goal bootstraps from a (state, goal) pair no
+    /// sub-task ever continues from, which only the critic's extrapolation
+    /// prices.
     pub next_goal: Option<&'a [f32]>,
     /// Step budget.
     pub budget: usize,
@@ -181,10 +187,12 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 (true, false) => env.subgoal_reward(task.layer),
                 (true, true) => (env.subgoal_reward(task.layer) - env.success_reward()).max(0.0),
             };
-            // a reached key step with a task still going on bootstraps into
-            // the next goal; an interior sub-goal ends its sub-task
+            // a phase that advances with the task still going on (a reached
+            // key step, or one passed on the way to an interior sub-goal)
+            // bootstraps into the next goal; a reached interior sub-goal ends
+            // its sub-task
             let across = match task.next_goal {
-                Some(next) if task.target && reached_goal && !out.terminated => Some(next),
+                Some(next) if advanced && !out.terminated => Some(next),
                 _ => None,
             };
             agent_input(&obs, across.unwrap_or(goal), &achieved, &mut next_input);

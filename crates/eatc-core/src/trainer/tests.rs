@@ -118,7 +118,10 @@ fn the_one_layer_schedule_runs_a_single_layer_per_task_and_covers_all_layers() {
         all.train_task().unwrap();
     }
     let every = all.env_steps() as f64 / 30.0;
-    assert!(one < 0.6 * every, "steps per task: one layer {one}, all {every}");
+    assert!(
+        one < 0.6 * every,
+        "steps per task: one layer {one}, all {every}"
+    );
 }
 
 /// An agent that never moves: every sub-task fails.
@@ -539,6 +542,64 @@ fn a_key_step_bootstraps_into_the_next_goal_and_the_final_success_is_paid_once()
     assert!(*terminated);
     // env pays 150 for success; the layer-0 sub-goal reward (150) is not added
     assert!((r - 150.0 * scale).abs() < 1e-6, "paid once: {r}");
+}
+
+/// Proposes every midpoint 1.5 beyond the segment's end: on the two-phase
+/// line phase 0's sub-goal is x = 9.5, past its target x = 8.
+struct Beyond;
+impl Planner for Beyond {
+    fn propose(
+        &mut self,
+        _: &[f32],
+        b: &[f32],
+        _: &[f32],
+        _: ActMode,
+        _: &mut Rng,
+        out: &mut [f32],
+    ) {
+        out[0] = b[0] + 1.5;
+    }
+    fn segment_cost(&self, a: &[f32], b: &[f32], _: &[f32]) -> f32 {
+        crate::euclidean(a, b)
+    }
+    fn train(
+        &mut self,
+        _: &[MidpointSample],
+        _: &[SegmentRecord],
+        _: &mut Rng,
+    ) -> Result<Stats, TrainError> {
+        Ok(Stats::default())
+    }
+}
+
+#[test]
+fn a_key_step_passed_on_the_way_to_an_interior_sub_goal_bootstraps_into_the_next_phase() {
+    let cfg = TrainerConfig {
+        method: Method::NoEg,
+        depth: 1,
+        episodes_per_task: 1,
+        ..Default::default()
+    };
+    let mut tr = Trainer::new(
+        TwoPhaseLine::new(),
+        SlowGreedy::default(),
+        Beyond,
+        CountingGenerator::default(),
+        cfg,
+        3,
+    );
+    tr.train_task().unwrap();
+    let seen = &tr.agent.seen;
+    // layer 1 runs first: 5 -> 6 -> 7 -> 8 toward the sub-goal 9.5, and
+    // x = 8 completes phase 0 on the third step
+    let (obs, _, next, terminated) = &seen[2];
+    assert_eq!(obs[1], 9.5, "pursues the interior sub-goal: {seen:?}");
+    assert!(!terminated, "{seen:?}");
+    // phase 1's first sub-goal on layer 1 is 2 + 1.5
+    assert_eq!(
+        next[1], 3.5,
+        "bootstraps with the next phase's first sub-goal: {seen:?}"
+    );
 }
 
 #[test]
