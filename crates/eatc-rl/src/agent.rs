@@ -25,9 +25,10 @@ fn unused_rng() -> Rng {
 }
 
 /// `Agent` and `Persist` for a SAC learner (`Sac`, `DiscreteSac`: the same
-/// inherent API); `$q_mean` adds the continuous learner's mean Q to the stats.
+/// inherent API); the named fields of its update statistics are added to the
+/// stats under their own names.
 macro_rules! sac_agent {
-    ($ty:ty $(, $q_mean:ident)?) => {
+    ($ty:ty $(, $field:ident)*) => {
         impl Agent for $ty {
             fn act(&mut self, input: &[f32], mode: ActMode, rng: &mut Rng, action: &mut [f32]) {
                 <$ty>::act(self, input, mode, rng, action);
@@ -51,7 +52,7 @@ macro_rules! sac_agent {
                     stats.set("actor_loss", s.actor_loss as f64);
                     stats.set("alpha", s.alpha as f64);
                     stats.set("entropy", s.entropy as f64);
-                    $(stats.set(stringify!($q_mean), s.$q_mean as f64);)?
+                    $(stats.set(stringify!($field), s.$field as f64);)*
                 }
                 Ok(stats)
             }
@@ -72,4 +73,4 @@ macro_rules! sac_agent {
 }
 
 sac_agent!(Sac, q_mean);
-sac_agent!(DiscreteSac);
+sac_agent!(DiscreteSac, q_mean, q_max, target_max);

@@ -53,6 +53,11 @@ pub struct DiscreteSacStats {
     pub entropy: f32,
     /// Mean `Q_1(s, a_t)`.
     pub q_mean: f32,
+    /// Largest `|Q_1(s, a)|` over the batch and every action: a critic
+    /// starting to diverge shows here long before in the mean.
+    pub q_max: f32,
+    /// Largest soft target `y` of the batch.
+    pub target_max: f32,
 }
 
 #[derive(Debug, Clone)]
@@ -420,6 +425,8 @@ impl DiscreteSac {
         for j in 0..b * n {
             min_q[j] = lane0.q[j].min(lane1.q[j]);
         }
+        let q_max = lane0.q.iter().fold(0.0f32, |m, q| m.max(q.abs()));
+        let target_max = y.iter().copied().fold(f32::NEG_INFINITY, f32::max);
         let (lpv, pv) = (g_actor.value(logp), g_actor.value(probs));
         let mut entropy = 0.0;
         let mut actor_loss = 0.0;
@@ -498,6 +505,8 @@ impl DiscreteSac {
             alpha_loss,
             entropy,
             q_mean: qm0,
+            q_max,
+            target_max,
         })
     }
 
