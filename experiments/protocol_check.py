@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""Test the same trained agents under three test protocols.
+"""Test the same trained agents under four test protocols.
 
 For every finished run of a method with a planner in a sweep folder
 (runs/<sweep>/<method>/<benchmark>/seed-<s>/), evaluate the final checkpoint
 three times with `eatc eval`: with the run's own sub-goal tree (the test
 protocol of docs/DESIGN.md §2), with `--tree bisect` (geometric midpoints:
-the tree of the untrained planner the run started from) and with `--depth 0`
+the tree of the untrained planner the run started from), with `--tree
+cheaper` (at each midpoint the planner's mean or the geometric midpoint,
+whichever the planner's cost model prices lower) and with `--depth 0`
 (the flat protocol: the agent is given each phase's goal directly, as the
 flat methods are). `tree` against `flat` separates what the agent learnt from
 what the planner's sub-goals add at test time; `tree` against `bisect` tells
@@ -28,7 +30,12 @@ import subprocess
 import sys
 
 PLANNER_METHODS = {"eatc", "no-eg", "sgt-pg", "eatc-eg-poet"}
-PROTOCOLS = (("tree", []), ("bisect", ["--tree", "bisect"]), ("flat", ["--depth", "0"]))
+PROTOCOLS = (
+    ("tree", []),
+    ("bisect", ["--tree", "bisect"]),
+    ("cheaper", ["--tree", "cheaper"]),
+    ("flat", ["--depth", "0"]),
+)
 
 
 def evaluate(eatc, run, episodes, extra):
@@ -72,9 +79,10 @@ def main():
                     cell.setdefault(split, {}).setdefault(metric, []).append(rep[split][metric])
         print(f"evaluated {run}", file=sys.stderr)
     lines = [
-        f"Same agents, three test protocols ({a.episodes} tasks per split, final checkpoints of `{a.sweep}`).",
+        f"Same agents, four test protocols ({a.episodes} tasks per split, final checkpoints of `{a.sweep}`).",
         "`tree` = the run's own sub-goal tree (docs/DESIGN.md §2 test protocol); `bisect` = `eatc eval --tree bisect` "
-        "(the untrained planner's tree, same agent); `flat` = `eatc eval --depth 0`.",
+        "(the untrained planner's tree, same agent); `cheaper` = `eatc eval --tree cheaper` (the planner's mean or the "
+        "midpoint, whichever its cost model prices lower); `flat` = `eatc eval --depth 0`.",
         "",
         "| method | benchmark | protocol | success, new envs (%) | key steps, new envs (%) | return, new envs | success, training envs (%) | key steps, training envs (%) | return, training envs |",
         "|---|---|---|---|---|---|---|---|---|",

@@ -200,19 +200,21 @@ struct EvalArgs {
     #[arg(long)]
     depth: Option<usize>,
     /// Where the test tree comes from: `planner` (its mean, the paper's
-    /// protocol; default) or `bisect` (geometric midpoints: the untrained
+    /// protocol; default), `bisect` (geometric midpoints: the untrained
     /// planner's tree, to compare a trained planner with its prior on the
-    /// same agent; methods with a planner only).
+    /// same agent) or `cheaper` (at each midpoint the planner's mean or the
+    /// geometric midpoint, whichever its cost model prices lower); methods
+    /// with a planner only.
     #[arg(long, value_parser = parse_test_tree)]
     tree: Option<eatc_core::trainer::TestTree>,
 }
 
 fn parse_test_tree(s: &str) -> Result<eatc_core::trainer::TestTree, String> {
     use eatc_core::trainer::TestTree;
-    [TestTree::Planner, TestTree::Bisect]
+    [TestTree::Planner, TestTree::Bisect, TestTree::Cheaper]
         .into_iter()
         .find(|t| t.name() == s)
-        .ok_or_else(|| format!("unknown test tree `{s}`: `planner` or `bisect`"))
+        .ok_or_else(|| format!("unknown test tree `{s}`: `planner`, `bisect` or `cheaper`"))
 }
 
 #[derive(Debug, Args)]

@@ -156,6 +156,11 @@ pub enum TestTree {
     /// compare a trained planner with the prior it started from on the same
     /// agent.
     Bisect,
+    /// At every midpoint, the planner's mean or the geometric midpoint,
+    /// whichever the planner's own cost model prices lower for the two
+    /// segments it makes (`c(a, g) + c(g, b)`, both projected): the planner
+    /// keeps a proposal only where it expects it to beat the prior.
+    Cheaper,
 }
 
 impl TestTree {
@@ -164,6 +169,7 @@ impl TestTree {
         match self {
             TestTree::Planner => "planner",
             TestTree::Bisect => "bisect",
+            TestTree::Cheaper => "cheaper",
         }
     }
 }

@@ -346,6 +346,18 @@ where
                     crate::midpoint(&a, &b, &mut g);
                 }
                 self.env.project_subgoal(&mut g);
+                if !train && self.cfg.test_tree == TestTree::Cheaper {
+                    let mut m = vec![0.0; g.len()];
+                    crate::midpoint(&a, &b, &mut m);
+                    self.env.project_subgoal(&mut m);
+                    let cost = |x: &[f32]| {
+                        self.planner.segment_cost(&a, x, ctx)
+                            + self.planner.segment_cost(x, &b, ctx)
+                    };
+                    if cost(&m) < cost(&g) {
+                        g.copy_from_slice(&m);
+                    }
+                }
                 tree.set(m, &g);
                 pending.push((phase, k, l, m, raw.clone()));
             }

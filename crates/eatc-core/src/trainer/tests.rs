@@ -545,8 +545,12 @@ fn a_key_step_bootstraps_into_the_next_goal_and_the_final_success_is_paid_once()
 }
 
 /// Proposes every midpoint 1.5 beyond the segment's end: on the two-phase
-/// line phase 0's sub-goal is x = 9.5, past its target x = 8.
-struct Beyond;
+/// line phase 0's sub-goal is x = 9.5, past its target x = 8. Its cost
+/// model is the distance, or a constant with `flat_cost`.
+#[derive(Default)]
+struct Beyond {
+    flat_cost: bool,
+}
 impl Planner for Beyond {
     fn propose(
         &mut self,
@@ -560,7 +564,11 @@ impl Planner for Beyond {
         out[0] = b[0] + 1.5;
     }
     fn segment_cost(&self, a: &[f32], b: &[f32], _: &[f32]) -> f32 {
-        crate::euclidean(a, b)
+        if self.flat_cost {
+            1.0
+        } else {
+            crate::euclidean(a, b)
+        }
     }
     fn train(
         &mut self,
@@ -583,7 +591,7 @@ fn a_key_step_passed_on_the_way_to_an_interior_sub_goal_bootstraps_into_the_next
     let mut tr = Trainer::new(
         TwoPhaseLine::new(),
         SlowGreedy::default(),
-        Beyond,
+        Beyond::default(),
         CountingGenerator::default(),
         cfg,
         3,
@@ -637,4 +645,45 @@ fn a_bisecting_test_tree_asks_the_planner_nothing() {
     // the reference planner bisects too: the same report either way
     tr.cfg.test_tree = TestTree::Planner;
     assert_eq!(tr.evaluate(2).unwrap(), bisected);
+}
+
+#[test]
+fn the_cheaper_test_tree_keeps_a_proposal_only_where_the_cost_model_prefers_it() {
+    let cfg = TrainerConfig {
+        method: Method::NoEg,
+        depth: 1,
+        ..Default::default()
+    };
+    let mut tr = Trainer::new(
+        TwoPhaseLine::new(),
+        SlowGreedy::default(),
+        Beyond::default(),
+        CountingGenerator::default(),
+        cfg,
+        3,
+    );
+    // phase 0's test tree from x = 5 to x = 8: its one midpoint
+    let midpoint = |tr: &mut Trainer<_, _, _, _>, tree| {
+        tr.cfg.test_tree = tree;
+        let mut pending = Vec::new();
+        let t = tr
+            .build_tree(
+                &[5.0],
+                &[8.0],
+                &[],
+                ActMode::Deterministic,
+                false,
+                &mut pending,
+                0,
+            )
+            .unwrap();
+        t.point(1)[0]
+    };
+    assert_eq!(midpoint(&mut tr, TestTree::Planner), 9.5);
+    assert_eq!(midpoint(&mut tr, TestTree::Bisect), 6.5);
+    // the detour 5 -> 9.5 -> 8 costs 6 by distance, the midpoint 3
+    assert_eq!(midpoint(&mut tr, TestTree::Cheaper), 6.5);
+    // a cost model that cannot tell them apart keeps the planner's mean
+    tr.planner.flat_cost = true;
+    assert_eq!(midpoint(&mut tr, TestTree::Cheaper), 9.5);
 }
