@@ -274,6 +274,12 @@ pub struct DiscreteSacConfig {
     /// paper's terminal sub-goal reward of 150, the critics diverged in 3 of
     /// 8 gridworld runs of 150k steps (`docs/DECISIONS.md`).
     pub critic_huber_delta: f32,
+    /// Bound B on the critics' soft targets: `y` is clamped to `[−B, B]`.
+    /// A return of rewards bounded by `r` cannot exceed `r / (1 − γ)`, so a
+    /// target beyond that is the critic's own extrapolation fed back; the
+    /// clamp leaves every target within the bound unchanged. Default `inf`
+    /// (off).
+    pub critic_target_bound: f32,
     /// Threads of one update (`1` = sequential; `2` or more = two lanes, as
     /// for [`SacConfig::threads`]); results do not depend on it. Default `1`.
     pub threads: usize,
@@ -297,6 +303,7 @@ impl Default for DiscreteSacConfig {
             entropy_coef: EntropyCoef::default(),
             backup_entropy: false,
             critic_huber_delta: 1.0,
+            critic_target_bound: f32::INFINITY,
             threads: 1,
         }
     }
@@ -324,6 +331,12 @@ impl DiscreteSacConfig {
             "critic_huber_delta",
             self.critic_huber_delta,
             "must be > 0 (inf = squared loss)",
+        )?;
+        check(
+            self.critic_target_bound > 0.0,
+            "critic_target_bound",
+            self.critic_target_bound,
+            "must be > 0 (inf = no bound)",
         )?;
         check(
             self.target_entropy_scale.is_finite(),

@@ -422,11 +422,17 @@ impl DiscreteSac {
             gamma,
             y,
         );
+        // the largest target before the bound, so the statistic shows what
+        // the bound caught
+        let target_max = y.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let bound = self.config.critic_target_bound;
+        if bound.is_finite() {
+            y.iter_mut().for_each(|v| *v = v.clamp(-bound, bound));
+        }
         for j in 0..b * n {
             min_q[j] = lane0.q[j].min(lane1.q[j]);
         }
         let q_max = lane0.q.iter().fold(0.0f32, |m, q| m.max(q.abs()));
-        let target_max = y.iter().copied().fold(f32::NEG_INFINITY, f32::max);
         let (lpv, pv) = (g_actor.value(logp), g_actor.value(probs));
         let mut entropy = 0.0;
         let mut actor_loss = 0.0;
@@ -627,5 +633,53 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("view_dim"), "{e}");
+    }
+
+    /// Mean Q after `updates` on a state that loops onto itself with reward
+    /// 1 (its true value 1 / (1 − γ) = 100), with target bound `bound`.
+    fn q_on_a_self_loop(bound: f32, updates: usize) -> f32 {
+        let cfg = DiscreteSacConfig {
+            hidden: vec![16],
+            batch_size: 8,
+            buffer_capacity: 64,
+            learning_starts: 0,
+            lr: 1e-2,
+            critic_huber_delta: f32::INFINITY,
+            critic_target_bound: bound,
+            ..DiscreteSacConfig::default()
+        };
+        let mut rng = eatc_core::rng_from_seed(3);
+        let mut sac = DiscreteSac::new(cfg, 2, 2, 0, &mut rng).unwrap();
+        let obs = [1.0f32, 0.5];
+        for k in 0..16 {
+            sac.store(&Transition {
+                obs: &obs,
+                action: &[(k % 2) as f32],
+                reward: 1.0,
+                next_obs: &obs,
+                terminated: false,
+                truncated: false,
+                goal: &[],
+            });
+        }
+        let mut q = 0.0;
+        for _ in 0..updates {
+            q = sac.update(&mut rng).unwrap().q_mean;
+        }
+        q
+    }
+
+    /// The target bound caps what the critics learn; within it nothing
+    /// changes (the unbounded critic climbs toward the loop's value 100).
+    #[test]
+    fn the_target_bound_caps_the_critics() {
+        let free = q_on_a_self_loop(f32::INFINITY, 1500);
+        let bounded = q_on_a_self_loop(2.0, 1500);
+        assert!(free > 6.0, "unbounded critic at {free}");
+        assert!(bounded <= 2.5, "bounded critic at {bounded}");
+        assert_eq!(
+            q_on_a_self_loop(1e6, 200),
+            q_on_a_self_loop(f32::INFINITY, 200)
+        );
     }
 }
