@@ -277,9 +277,9 @@ pub struct DiscreteSacConfig {
     /// Bound B on the critics' soft targets: `y` is clamped to `[−B, B]`.
     /// A return of rewards bounded by `r` cannot exceed `r / (1 − γ)`, so a
     /// target beyond that is the critic's own extrapolation fed back; the
-    /// clamp leaves every target within the bound unchanged. Default `inf`
+    /// clamp leaves every target within the bound unchanged. Default `None`
     /// (off).
-    pub critic_target_bound: f32,
+    pub critic_target_bound: Option<f32>,
     /// Threads of one update (`1` = sequential; `2` or more = two lanes, as
     /// for [`SacConfig::threads`]); results do not depend on it. Default `1`.
     pub threads: usize,
@@ -303,7 +303,7 @@ impl Default for DiscreteSacConfig {
             entropy_coef: EntropyCoef::default(),
             backup_entropy: false,
             critic_huber_delta: 1.0,
-            critic_target_bound: f32::INFINITY,
+            critic_target_bound: None,
             threads: 1,
         }
     }
@@ -332,12 +332,14 @@ impl DiscreteSacConfig {
             self.critic_huber_delta,
             "must be > 0 (inf = squared loss)",
         )?;
-        check(
-            self.critic_target_bound > 0.0,
-            "critic_target_bound",
-            self.critic_target_bound,
-            "must be > 0 (inf = no bound)",
-        )?;
+        if let Some(b) = self.critic_target_bound {
+            check(
+                b.is_finite() && b > 0.0,
+                "critic_target_bound",
+                b,
+                "must be finite and > 0 (leave it out for no bound)",
+            )?;
+        }
         check(
             self.target_entropy_scale.is_finite(),
             "target_entropy_scale",

@@ -425,8 +425,7 @@ impl DiscreteSac {
         // the largest target before the bound, so the statistic shows what
         // the bound caught
         let target_max = y.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        let bound = self.config.critic_target_bound;
-        if bound.is_finite() {
+        if let Some(bound) = self.config.critic_target_bound {
             y.iter_mut().for_each(|v| *v = v.clamp(-bound, bound));
         }
         for j in 0..b * n {
@@ -637,7 +636,7 @@ mod tests {
 
     /// Mean Q after `updates` on a state that loops onto itself with reward
     /// 1 (its true value 1 / (1 − γ) = 100), with target bound `bound`.
-    fn q_on_a_self_loop(bound: f32, updates: usize) -> f32 {
+    fn q_on_a_self_loop(bound: Option<f32>, updates: usize) -> f32 {
         let cfg = DiscreteSacConfig {
             hidden: vec![16],
             batch_size: 8,
@@ -673,13 +672,13 @@ mod tests {
     /// changes (the unbounded critic climbs toward the loop's value 100).
     #[test]
     fn the_target_bound_caps_the_critics() {
-        let free = q_on_a_self_loop(f32::INFINITY, 1500);
-        let bounded = q_on_a_self_loop(2.0, 1500);
+        let free = q_on_a_self_loop(None, 1500);
+        let bounded = q_on_a_self_loop(Some(2.0), 1500);
         assert!(free > 6.0, "unbounded critic at {free}");
         assert!(bounded <= 2.5, "bounded critic at {bounded}");
         assert_eq!(
-            q_on_a_self_loop(1e6, 200),
-            q_on_a_self_loop(f32::INFINITY, 200)
+            q_on_a_self_loop(Some(1e6), 200),
+            q_on_a_self_loop(None, 200)
         );
     }
 }
