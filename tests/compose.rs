@@ -8,7 +8,7 @@
 //! byte for byte, the one of a run that was never interrupted.
 
 use eatc_core::trainer::{
-    agent_input_dim, generator_state_dim, Method, Strategy, Trainer, TrainerConfig,
+    agent_input_dim, generator_state_dim, Components, Strategy, Trainer, TrainerConfig,
 };
 use eatc_core::{Agent, Env, Persist, Perturbable, Restore, Rng};
 use eatc_envgen::{AdversarialGenerator, EnvGenConfig};
@@ -46,7 +46,7 @@ fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 
 fn trainer_config() -> TrainerConfig {
     TrainerConfig {
-        method: Method::Eatc,
+        components: Components::EATC,
         depth: 2,
         episodes_per_task: 2,
         total_env_steps: u64::MAX,

@@ -6,7 +6,7 @@
 //! around obstacles. No generator (`no-eg`), real trainer, real gridworld.
 
 use eatc_core::testing::CountingGenerator;
-use eatc_core::trainer::{Method, Trainer, TrainerConfig};
+use eatc_core::trainer::{Components, Trainer, TrainerConfig};
 use eatc_core::{ActMode, Agent, Env, Rng, Stats, TrainError, Transition};
 use eatc_gridworld::{GridConfig, GridEnv, TaskKind};
 use eatc_planner::{PathPlanner, PlannerConfig};
@@ -77,7 +77,10 @@ fn cost_first_and_last(grid_seed: u64, planner_seed: u64) -> (f64, f64) {
     )
     .unwrap();
     let cfg = TrainerConfig {
-        method: Method::NoEg,
+        components: Components {
+            generator: false, // `no-eg`
+            ..Components::EATC
+        },
         depth: 2,
         max_replans: 0,
         episodes_per_task: 4,

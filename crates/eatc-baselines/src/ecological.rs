@@ -22,9 +22,11 @@
 //! ```
 //! use eatc_baselines::ecological::{Ecological, EcologicalConfig};
 //! use eatc_core::testing::{GreedyAgent, PointEnv};
-//! use eatc_core::trainer::{Method, Strategy, TrainerConfig};
+//! use eatc_baselines::Method;
+//! use eatc_core::trainer::{Strategy, TrainerConfig};
 //!
-//! let trainer = TrainerConfig { method: Method::Ecological, total_env_steps: 500, ..Default::default() };
+//! let components = Method::Ecological.components();
+//! let trainer = TrainerConfig { components, total_env_steps: 500, ..Default::default() };
 //! let mut eco = Ecological::new(PointEnv::new(1), GreedyAgent::default(),
 //!                               EcologicalConfig::default(), trainer, 7).unwrap();
 //! while !eco.done() {
@@ -318,8 +320,8 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Method;
     use eatc_core::testing::{GreedyAgent, PointEnv};
-    use eatc_core::trainer::Method;
     use eatc_core::{ActMode, Env, GoalEnv, Stats, Transition};
 
     /// Stands still: never reaches anything, so lives run to their end.
@@ -351,7 +353,7 @@ mod tests {
 
     fn cfg(total: u64) -> TrainerConfig {
         TrainerConfig {
-            method: Method::Ecological,
+            components: Method::Ecological.components(),
             total_env_steps: total,
             ..Default::default()
         }

@@ -3,14 +3,16 @@
 //! ```
 //! use eatc_baselines::alp_gmm::{AlpGmm, AlpGmmConfig};
 //! use eatc_core::testing::{CountingGenerator, GreedyAgent, MidpointPlanner, PointEnv};
-//! use eatc_core::trainer::{Method, Trainer, TrainerConfig};
+//! use eatc_baselines::Method;
+//! use eatc_core::trainer::{Trainer, TrainerConfig};
 //!
 //! // ALP-GMM as a teacher of the flat trainer: it sets the environment
 //! // parameters θ after every reset and learns where progress is fastest
 //! let env = PointEnv::new(1);
 //! let mut rng = eatc_core::rng_from_seed(0);
 //! let teacher = AlpGmm::new(AlpGmmConfig::default(), false, &env, &mut rng).unwrap();
-//! let cfg = TrainerConfig { method: Method::AlpGmm, total_env_steps: 600, ..Default::default() };
+//! let components = Method::AlpGmm.components(); // the flat trainer: no planner, no generator
+//! let cfg = TrainerConfig { components, total_env_steps: 600, ..Default::default() };
 //! let mut run = Trainer::new(env, GreedyAgent::default(), MidpointPlanner::default(),
 //!                            CountingGenerator::default(), cfg, 0)
 //!     .with_teacher(Box::new(teacher));
@@ -37,12 +39,17 @@
 //! - [`vds`]: the value-disagreement goal curriculum (Zhang et al. 2020), a teacher.
 //!
 //! SGT-PG and the Table 2 ablations are switches of `eatc-core`'s trainer
-//! ([`eatc_core::trainer::Method`]).
+//! ([`eatc_core::trainer::Components`]). [`Method`] names every method —
+//! the list `eatc train --method` accepts — with the switches it runs the
+//! trainer with ([`Method::components`]).
 
 pub mod alp_gmm;
 pub mod ecological;
 pub mod gmm;
 pub mod hrl;
+pub mod method;
 pub mod poet;
 mod progress;
 pub mod vds;
+
+pub use method::Method;

@@ -841,12 +841,12 @@ mod tests {
     #[test]
     fn drives_the_flat_trainer_as_a_teacher() {
         use eatc_core::testing::{CountingGenerator, MidpointPlanner};
-        use eatc_core::trainer::{Method, Trainer, TrainerConfig};
+        use eatc_core::trainer::{Trainer, TrainerConfig};
         let env = PointEnv::new(8);
         let mut rng = eatc_core::rng_from_seed(9);
         let v = Vds::new(small(), agent_input_dim(&env), ACT, &mut rng).expect("valid");
         let cfg = TrainerConfig {
-            method: Method::Sac,
+            components: crate::Method::Vds.components(),
             episodes_per_task: 2,
             ..TrainerConfig::default()
         };

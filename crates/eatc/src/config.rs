@@ -9,13 +9,14 @@ use eatc_baselines::ecological::EcologicalConfig;
 use eatc_baselines::hrl::HrlConfig;
 use eatc_baselines::poet::PoetConfig;
 use eatc_baselines::vds::VdsConfig;
+use eatc_baselines::Method;
 use eatc_core::trainer::TrainerConfig;
 use eatc_envgen::EnvGenConfig;
 use eatc_gridworld::GridConfig;
 use eatc_planner::PlannerConfig;
 use eatc_pusher::PusherConfig;
 use eatc_rl::{DiscreteSacConfig, GridNetConfig, SacConfig};
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// Size presets (docs/DESIGN.md §7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -52,8 +53,8 @@ impl Preset {
 pub struct RunConfig {
     /// What and how long to run.
     pub run: RunSection,
-    /// The EAT-C trainer (Alg. 3–5).
-    pub trainer: TrainerConfig,
+    /// The method and the EAT-C trainer (Alg. 3–5).
+    pub trainer: TrainerSection,
     /// Continuous SAC (pusher, arm; paper Table 5).
     pub sac: SacConfig,
     /// Discrete SAC (gridworld; paper Table 6).
@@ -78,6 +79,172 @@ pub struct RunConfig {
     pub hrl: HrlConfig,
     /// Value-disagreement curriculum (`--method vds`).
     pub vds: VdsConfig,
+}
+
+/// The `[trainer]` table: `method = "…"` (a name of [`Method::ALL`]) and,
+/// under every other key, the trainer's settings ([`TrainerConfig`]). The
+/// method decides the trainer's components, so they are not keys of the
+/// table: the settings always carry the method's
+/// ([`Method::components`]; [`TrainerSection::set_method`] sets both). Reads
+/// as the settings (`cfg.trainer.depth`).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TrainerSection {
+    method: Method,
+    settings: TrainerConfig,
+}
+
+impl TrainerSection {
+    /// `settings` run as `method` (their components become the method's).
+    pub fn new(method: Method, settings: TrainerConfig) -> Self {
+        let mut s = TrainerSection { method, settings };
+        s.set_method(method);
+        s
+    }
+
+    /// The method (`trainer.method`).
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// Switch to `method`, and the trainer to its components.
+    pub fn set_method(&mut self, method: Method) {
+        self.method = method;
+        self.settings.components = method.components();
+    }
+
+    /// The trainer's config: the settings with the method's components.
+    pub fn config(&self) -> &TrainerConfig {
+        &self.settings
+    }
+}
+
+impl std::ops::Deref for TrainerSection {
+    type Target = TrainerConfig;
+    fn deref(&self) -> &TrainerConfig {
+        &self.settings
+    }
+}
+
+/// Writes the settings; their `components` belong to the method and are set
+/// with [`TrainerSection::set_method`].
+impl std::ops::DerefMut for TrainerSection {
+    fn deref_mut(&mut self) -> &mut TrainerConfig {
+        &mut self.settings
+    }
+}
+
+impl Serialize for TrainerSection {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        /// `method` first, then the settings' keys in their order.
+        #[derive(Serialize)]
+        struct Table<'a> {
+            method: Method,
+            #[serde(flatten)]
+            settings: &'a TrainerConfig,
+        }
+        Table {
+            method: self.method,
+            settings: &self.settings,
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for TrainerSection {
+    /// `method` by its name (an unknown one is an error listing the known
+    /// names); every other key straight into [`TrainerConfig`], whose
+    /// `deny_unknown_fields` names a stray key (a TOML error points at the
+    /// key or value, as for any other section). A missing key has its
+    /// default (`method`: `eatc`).
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::value::MapAccessDeserializer;
+        use serde::de::{DeserializeSeed, Error, IntoDeserializer, MapAccess, Visitor};
+
+        /// A method name, parsed inside the value so that a TOML error
+        /// points at it.
+        struct Name(Method);
+        impl<'de> Deserialize<'de> for Name {
+            fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                let s = String::deserialize(d)?;
+                s.parse()
+                    .map(Name)
+                    .map_err(|e| D::Error::custom(format!("trainer.method: {e}")))
+            }
+        }
+
+        /// A key of the table: `method`, which hands the settings' key seed
+        /// back unused, or a key of the settings, read by their seed inside
+        /// the key (so that an unknown one is reported at the key).
+        enum Key<K, V> {
+            Method(K),
+            Setting(V),
+        }
+        struct KeySeed<K>(K);
+        impl<'de, K: DeserializeSeed<'de>> DeserializeSeed<'de> for KeySeed<K> {
+            type Value = Key<K, K::Value>;
+            fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+                let key = String::deserialize(d)?;
+                if key == "method" {
+                    return Ok(Key::Method(self.0));
+                }
+                // the settings reject only unknown keys here
+                self.0
+                    .deserialize(key.into_deserializer())
+                    .map(Key::Setting)
+                    .map_err(|e: D::Error| {
+                        D::Error::custom(format!("{}, or `method`", e.to_string().trim_end()))
+                    })
+            }
+        }
+
+        /// The table without `method`, which it stores on the way.
+        struct Settings<'a, M> {
+            map: M,
+            method: &'a mut Option<Method>,
+        }
+        impl<'de, M: MapAccess<'de>> MapAccess<'de> for Settings<'_, M> {
+            type Error = M::Error;
+            fn next_key_seed<K: DeserializeSeed<'de>>(
+                &mut self,
+                mut seed: K,
+            ) -> Result<Option<K::Value>, M::Error> {
+                loop {
+                    match self.map.next_key_seed(KeySeed(seed))? {
+                        None => return Ok(None),
+                        Some(Key::Setting(key)) => return Ok(Some(key)),
+                        Some(Key::Method(unused)) => {
+                            *self.method = Some(self.map.next_value::<Name>()?.0);
+                            seed = unused;
+                        }
+                    }
+                }
+            }
+            fn next_value_seed<V: DeserializeSeed<'de>>(
+                &mut self,
+                seed: V,
+            ) -> Result<V::Value, M::Error> {
+                self.map.next_value_seed(seed)
+            }
+        }
+
+        struct Table;
+        impl<'de> Visitor<'de> for Table {
+            type Value = TrainerSection;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("the [trainer] table")
+            }
+            fn visit_map<M: MapAccess<'de>>(self, map: M) -> Result<TrainerSection, M::Error> {
+                let mut method = None;
+                let settings = TrainerConfig::deserialize(MapAccessDeserializer::new(Settings {
+                    map,
+                    method: &mut method,
+                }))?;
+                Ok(TrainerSection::new(method.unwrap_or_default(), settings))
+            }
+        }
+
+        d.deserialize_map(Table)
+    }
 }
 
 /// Identity of the run.
@@ -110,7 +277,7 @@ impl Default for RunConfig {
     fn default() -> Self {
         RunConfig {
             run: RunSection::default(),
-            trainer: TrainerConfig::default(),
+            trainer: TrainerSection::default(),
             sac: SacConfig::default(),
             discrete_sac: DiscreteSacConfig {
                 // the view encoder reads the gridworld's egocentric one-hot
@@ -310,6 +477,58 @@ mod tests {
                 medium.trainer.eval_tasks
             ),
             (1_000_000, 50_000, 100)
+        );
+    }
+
+    #[test]
+    fn the_trainer_table_holds_the_method_and_the_settings() {
+        let mut c = RunConfig::preset(Preset::Smoke);
+        c.trainer.set_method(Method::SgtPg);
+        let text = toml::to_string(&c).unwrap();
+        assert!(
+            text.contains("[trainer]\nmethod = \"sgt-pg\"\ndepth = 2\n"),
+            "{text}"
+        );
+        assert!(!text.contains("components"), "{text}");
+        let back: RunConfig = toml::from_str(&text).unwrap();
+        assert_eq!(back, c);
+        assert_eq!(back.trainer.method(), Method::SgtPg);
+        assert_eq!(back.trainer.components, Method::SgtPg.components());
+        // without the key: EAT-C
+        let c: RunConfig = toml::from_str("[trainer]\ndepth = 1\n").unwrap();
+        assert_eq!(c.trainer.method(), Method::Eatc);
+        assert_eq!((c.trainer.depth, c.trainer.components.planner), (1, true));
+    }
+
+    #[test]
+    fn a_bad_trainer_key_is_an_error_naming_it() {
+        let err = |text: &str| toml::from_str::<RunConfig>(text).unwrap_err().to_string();
+        let e = err("[trainer]\nmethod = \"poet-ish\"\n");
+        assert!(
+            e.contains("trainer.method: unknown method `poet-ish`; known: eatc, no-eg"),
+            "{e}"
+        );
+        let e = err("[trainer]\ndepth = 2\nepisodes = 3\n");
+        assert!(
+            e.contains("line 3") && e.contains("unknown field `episodes`, expected one of `depth`"),
+            "{e}"
+        );
+        assert!(e.contains("`test_tree`, or `method`"), "{e}");
+        let e = err("[trainer]\ncomponents = { planner = false }\n");
+        assert!(e.contains("unknown field `components`"), "{e}");
+        let e = err("[trainer]\ndepth = \"deep\"\n");
+        assert!(e.contains("depth") || e.contains("invalid type"), "{e}");
+        // through `--set`, as `eatc train --set trainer.method=…` resolves it
+        let base = RunConfig::preset(Preset::Smoke);
+        let c = crate::overrides::resolve(&base, None, &["trainer.method=no-eg".into()]).unwrap();
+        assert_eq!(c.trainer.method(), Method::NoEg);
+        assert!(!c.trainer.components.generator);
+        let e = crate::overrides::resolve(&base, None, &["trainer.method=poet-ish".into()])
+            .unwrap_err();
+        let e = format!("{e:#}");
+        assert!(
+            e.contains("trainer.method: unknown method `poet-ish`"),
+            "{e}"
         );
     }
 }

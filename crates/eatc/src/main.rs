@@ -126,7 +126,7 @@ struct TrainArgs {
     env: Option<EnvName>,
     /// Method (see the README's "Methods"); one of `Method::ALL`.
     #[arg(long, value_parser = parse_method, help = method_help())]
-    method: Option<eatc_core::trainer::Method>,
+    method: Option<eatc_baselines::Method>,
     /// Size preset: smoke (seconds), small (minutes), paper (the paper's budgets).
     #[arg(long, value_enum, default_value = "small")]
     preset: config::Preset,
@@ -225,13 +225,13 @@ fn parse_env(s: &str) -> Result<EnvName, String> {
     s.parse()
 }
 
-fn parse_method(s: &str) -> Result<eatc_core::trainer::Method, String> {
+fn parse_method(s: &str) -> Result<eatc_baselines::Method, String> {
     s.parse()
 }
 
 /// `--method`'s help: every name of `Method::ALL` (the list `xtask` reads too).
 fn method_help() -> String {
-    let names: Vec<&str> = eatc_core::trainer::Method::ALL
+    let names: Vec<&str> = eatc_baselines::Method::ALL
         .iter()
         .map(|m| m.name())
         .collect();
@@ -532,7 +532,7 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
         let mut cfg = overrides::resolve(&base, args.config.as_deref(), &args.set)?;
         cfg.run.env = env.as_str().to_string();
         if let Some(m) = args.method {
-            cfg.trainer.method = m;
+            cfg.trainer.set_method(m);
         }
         if let Some(s) = args.seed {
             cfg.run.seed = s;
@@ -547,7 +547,7 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
         let out = args.out.clone().unwrap_or_else(|| {
             PathBuf::from("runs")
                 .join(env.as_str())
-                .join(cfg.trainer.method.name())
+                .join(cfg.trainer.method().name())
                 .join(format!("seed-{}", cfg.run.seed))
         });
         // checked and locked now; cleared and written only when the run
@@ -558,7 +558,7 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
             "eatc_version": env!("CARGO_PKG_VERSION"),
             "git_revision": git_revision(),
             "env": cfg.run.env,
-            "method": cfg.trainer.method.name(),
+            "method": cfg.trainer.method().name(),
             "preset": cfg.run.preset.name(),
             "seed": cfg.run.seed,
             "threads": cfg.run.threads,
@@ -580,7 +580,7 @@ fn train_cmd(args: &TrainArgs) -> Result<()> {
     println!(
         "{} {} seed {}: {} env steps in {:.1} s; success on new environments {:.2} (key steps {:.2}), on training environments with new tasks {:.2} (key steps {:.2}); results in {}",
         cfg.run.env,
-        cfg.trainer.method,
+        cfg.trainer.method(),
         cfg.run.seed,
         summary.env_steps,
         summary.wall_time,
@@ -628,10 +628,10 @@ fn eval_cmd(args: &EvalArgs) -> Result<()> {
         );
     }
     if let Some(depth) = args.depth {
-        if !cfg.trainer.method.uses_planner() {
+        if !cfg.trainer.components.planner {
             anyhow::bail!(
                 "--depth {depth}: method `{}` of {} has no planner to build a tree with",
-                cfg.trainer.method,
+                cfg.trainer.method(),
                 args.run.display()
             );
         }
@@ -641,11 +641,11 @@ fn eval_cmd(args: &EvalArgs) -> Result<()> {
             .map_err(|e| anyhow::anyhow!("--depth {depth}: {e}"))?;
     }
     if let Some(tree) = args.tree {
-        if !cfg.trainer.method.uses_planner() {
+        if !cfg.trainer.components.planner {
             anyhow::bail!(
                 "--tree {}: method `{}` of {} has no planner to build a tree with",
                 tree.name(),
-                cfg.trainer.method,
+                cfg.trainer.method(),
                 args.run.display()
             );
         }

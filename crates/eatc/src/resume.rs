@@ -166,7 +166,7 @@ mod tests {
         b.trainer.total_env_steps *= 2;
         b.set_threads(2);
         check_config(&dir, &b, here).unwrap();
-        b.trainer.method = eatc_core::trainer::Method::Sac;
+        b.trainer.set_method(eatc_baselines::Method::Sac);
         b.run.env = "gridworld-salad".into();
         let e = check_config(&dir, &b, here).unwrap_err().to_string();
         assert!(

@@ -12,8 +12,9 @@ use eatc_baselines::ecological::Ecological;
 use eatc_baselines::hrl::Hrl;
 use eatc_baselines::poet::{Poet, PoetMutation};
 use eatc_baselines::vds::Vds;
+use eatc_baselines::Method;
 use eatc_core::trainer::{
-    agent_input_dim, generator_state_dim, EvalEpisode, EvalReport, Method, Strategy, Trainer,
+    agent_input_dim, generator_state_dim, EvalEpisode, EvalReport, Strategy, Trainer,
 };
 use eatc_core::{
     Agent, Env, EnvGenerator, EnvParams, Overlay, Persist, Perturbable, Render, Restore, Scene,
@@ -114,7 +115,7 @@ pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
 fn population_memory(cfg: &RunConfig) -> RunConfig {
     const POET_REPLAY_CAPACITY: usize = 200_000;
     let mut cfg = cfg.clone();
-    if cfg.trainer.method == Method::Poet {
+    if cfg.trainer.method() == Method::Poet {
         for cap in [
             &mut cfg.sac.buffer_capacity,
             &mut cfg.discrete_sac.buffer_capacity,
@@ -174,8 +175,8 @@ fn path_planner<E: Env + ?Sized>(
     )?)
 }
 
-/// The trainer with the EAT-C planner and adversarial generator; the method
-/// switch in `tcfg` decides which of them run (a flat method runs neither).
+/// The trainer with the EAT-C planner and adversarial generator; the
+/// components in `tcfg` decide which of them run (a flat method runs neither).
 fn flat_trainer<E, A>(
     env: E,
     agent: A,
@@ -210,9 +211,10 @@ where
     E: Perturbable + Restore + EnvParams + Render + 'static,
     A: Agent + Persist + 'static,
 {
-    let method = cfg.trainer.method;
+    let method = cfg.trainer.method();
     let seed = cfg.run.seed;
-    let tcfg = cfg.trainer.clone();
+    // the settings with the method's components
+    let tcfg = cfg.trainer.config().clone();
     let agent = make_agent(rng).map_err(|e| anyhow!(e))?;
     if let Job::Record {
         dir,
@@ -249,11 +251,19 @@ where
                 let trainer = Trainer::new(env, agent, planner, generator, tcfg, seed);
                 record(trainer, &ck, episode, frames)
             }
-            Method::Poet | Method::Hrl | Method::Ecological => bail!(
-                "recording a test episode of method `{method}` is not supported: it runs its \
-                 own test protocol, not the trainer's (supported: the trainer's methods eatc, \
-                 no-eg, no-planner, sac, sgt-pg, alp-gmm, alp-gmm-all, vds, eatc-eg-poet)"
-            ),
+            Method::Poet | Method::Hrl | Method::Ecological => {
+                let own_protocol = [Method::Poet, Method::Hrl, Method::Ecological];
+                let supported: Vec<&str> = Method::ALL
+                    .iter()
+                    .filter(|m| !own_protocol.contains(m))
+                    .map(|m| m.name())
+                    .collect();
+                bail!(
+                    "recording a test episode of method `{method}` is not supported: it runs its \
+                     own test protocol, not the trainer's (supported: the trainer's methods {})",
+                    supported.join(", ")
+                )
+            }
         };
     }
     let mut strategy: Box<dyn Strategy> = match method {

@@ -2,7 +2,7 @@
 //! their display labels, and the check that a list uses only known names.
 
 use anyhow::{bail, Result};
-use eatc_core::trainer::Method;
+use eatc_baselines::Method;
 
 /// Benchmarks the `eatc` binary knows (`eatc train --env`).
 pub const BENCHMARKS: &[&str] = &[
@@ -17,7 +17,7 @@ pub const BENCHMARKS: &[&str] = &[
 pub const PRESETS: &[&str] = &["smoke", "small", "medium", "paper"];
 
 /// Whether `m` is a method name a sweep file may use: one of
-/// `eatc_core::trainer::Method::ALL`, the list `eatc train --method` accepts.
+/// `eatc_baselines::Method::ALL`, the list `eatc train --method` accepts.
 pub fn known_method(m: &str) -> bool {
     m.parse::<Method>().is_ok()
 }

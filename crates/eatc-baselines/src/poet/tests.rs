@@ -71,7 +71,7 @@ fn factory(gain: f32, rate: f32) -> MakeAgent<GainAgent> {
 
 fn trainer(steps: u64) -> TrainerConfig {
     TrainerConfig {
-        method: eatc_core::trainer::Method::Poet,
+        components: crate::Method::Poet.components(),
         total_env_steps: steps,
         ..TrainerConfig::default()
     }

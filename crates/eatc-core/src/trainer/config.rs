@@ -2,118 +2,44 @@
 
 use serde::{Deserialize, Serialize};
 
-/// The training method: EAT-C, its ablations (paper Table 2) and the baselines
-/// (paper §5, docs/DESIGN.md §6). Ablations are switches of the same trainer; baselines
-/// either drive the trainer through a [`crate::trainer::Teacher`] or are
-/// strategies of their own (crate `eatc-baselines`), all behind
-/// [`crate::trainer::Strategy`].
+/// Which parts of EAT-C the trainer runs (paper Alg. 3–5; its Table 2
+/// ablations and SGT-PG are settings of these switches). The default is full
+/// EAT-C. The trainer knows no method by name: named methods and the switches
+/// each uses live with the methods (crate `eatc-baselines`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Method {
-    /// Full EAT-C: planner (depth K) and environment generator.
-    Eatc,
-    /// EAT-C without the environment generator.
-    NoEg,
-    /// EAT-C without the planner: layer 0 only, generator on.
-    NoPlanner,
-    /// Plain goal-conditioned SAC: neither planner nor generator.
-    Sac,
-    /// SGT-PG (Jurgenson 2020): the sub-goal tree planner trained on the costs
-    /// of the agent following its bottom layer; no generator, no bottom-up
-    /// curriculum, no REACH.
-    SgtPg,
-    /// ALP-GMM (Portelas 2019) over the environment parameters θ.
-    AlpGmm,
-    /// ALP-GMM controlling θ and the task's start, object and goal (paper Table 11).
-    AlpGmmAll,
-    /// POET (Wang 2019) adapted to SAC: a population of environment–agent pairs.
-    Poet,
-    /// EAT-C with its generator replaced by POET's environment mutation (paper Table 10).
-    EatcEgPoet,
-    /// Ecological RL (Co-Reyes 2020): non-episodic training in a changing environment.
-    Ecological,
-    /// Hierarchical RL: a high-level policy proposing sub-goals every c steps.
-    Hrl,
-    /// Value-disagreement goal curriculum (Zhang et al. 2020).
-    Vds,
+#[serde(deny_unknown_fields, default)]
+pub struct Components {
+    /// The planner builds a sub-goal tree of depth K
+    /// ([`TrainerConfig::depth`]); without it the tree has layer 0 only (the
+    /// agent is given each phase's target).
+    pub planner: bool,
+    /// An environment generator perturbs sub-tasks.
+    pub generator: bool,
+    /// Training traverses every layer bottom-up (Alg. 5), REACH re-planning
+    /// failed sub-tasks when there is a planner; without it only the bottom
+    /// layer runs, and a coarser midpoint is charged the bottom-layer costs of
+    /// the segments it spans.
+    pub bottom_up: bool,
 }
 
-impl Method {
-    /// All methods: the paper's Table 2 order, then the baselines.
-    pub const ALL: [Method; 12] = [
-        Method::Eatc,
-        Method::NoEg,
-        Method::NoPlanner,
-        Method::Sac,
-        Method::SgtPg,
-        Method::AlpGmm,
-        Method::AlpGmmAll,
-        Method::Poet,
-        Method::EatcEgPoet,
-        Method::Ecological,
-        Method::Hrl,
-        Method::Vds,
-    ];
+impl Components {
+    /// Full EAT-C: planner, generator and bottom-up curriculum.
+    pub const EATC: Components = Components {
+        planner: true,
+        generator: true,
+        bottom_up: true,
+    };
 
-    /// Whether an environment generator perturbs sub-tasks.
-    pub fn uses_generator(self) -> bool {
-        matches!(self, Method::Eatc | Method::NoPlanner | Method::EatcEgPoet)
-    }
-
-    /// Whether the planner builds a sub-goal tree.
-    pub fn uses_planner(self) -> bool {
-        matches!(
-            self,
-            Method::Eatc | Method::NoEg | Method::SgtPg | Method::EatcEgPoet
-        )
-    }
-
-    /// Whether training traverses every layer bottom-up (Alg. 5); SGT-PG runs
-    /// the bottom layer only.
-    pub fn bottom_up(self) -> bool {
-        self != Method::SgtPg
-    }
-
-    /// Whether REACH re-plans failed sub-tasks.
+    /// Whether REACH re-plans failed sub-tasks: with a planner and the
+    /// bottom-up curriculum.
     pub fn uses_reach(self) -> bool {
-        self.uses_planner() && self.bottom_up()
-    }
-
-    /// The name used on the command line and in run folders.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Eatc => "eatc",
-            Method::NoEg => "no-eg",
-            Method::NoPlanner => "no-planner",
-            Method::Sac => "sac",
-            Method::SgtPg => "sgt-pg",
-            Method::AlpGmm => "alp-gmm",
-            Method::AlpGmmAll => "alp-gmm-all",
-            Method::Poet => "poet",
-            Method::EatcEgPoet => "eatc-eg-poet",
-            Method::Ecological => "ecological",
-            Method::Hrl => "hrl",
-            Method::Vds => "vds",
-        }
+        self.planner && self.bottom_up
     }
 }
 
-impl std::str::FromStr for Method {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Method::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
-                format!("unknown method `{s}`; known: {}", names.join(", "))
-            })
-    }
-}
-
-impl std::fmt::Display for Method {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
+impl Default for Components {
+    fn default() -> Self {
+        Components::EATC
     }
 }
 
@@ -173,8 +99,11 @@ impl TestTree {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainerConfig {
-    /// Method / ablation switch. Default `eatc`.
-    pub method: Method,
+    /// The parts of EAT-C that run. Default: all of them. Not one of the
+    /// serialised settings: a front end stores the choice its own way (the
+    /// `eatc` binary as the method's name, `trainer.method`).
+    #[serde(skip)]
+    pub components: Components,
     /// Tree depth K (T = 2^K bottom-layer sub-tasks per phase). Default 3.
     pub depth: usize,
     /// Episodes n per sampled task (Alg. 3). Default 1 (the paper's n = 3
@@ -223,7 +152,7 @@ pub struct TrainerConfig {
 impl Default for TrainerConfig {
     fn default() -> Self {
         TrainerConfig {
-            method: Method::Eatc,
+            components: Components::EATC,
             depth: 3,
             episodes_per_task: 1,
             max_replans: 2,
@@ -244,9 +173,9 @@ impl Default for TrainerConfig {
 }
 
 impl TrainerConfig {
-    /// The tree depth actually used (0 when the method has no planner).
+    /// The tree depth actually used (0 without the planner).
     pub fn effective_depth(&self) -> usize {
-        if self.method.uses_planner() {
+        if self.components.planner {
             self.depth
         } else {
             0

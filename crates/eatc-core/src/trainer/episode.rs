@@ -127,8 +127,8 @@ where
         let mut unexecuted = vec![0.0f32; depth + 1];
         let mut solved0 = false;
         let mut ret0 = 0.0f32;
-        // SGT-PG runs the bottom layer only (no bottom-up curriculum)
-        let lowest = if self.cfg.method.bottom_up() {
+        // without the bottom-up curriculum only the bottom layer runs (SGT-PG)
+        let lowest = if self.cfg.components.bottom_up {
             0
         } else {
             depth
@@ -159,8 +159,8 @@ where
                 .resize(depth + 1, (0.0, 0.0, 0));
         }
         if lowest > 0 {
-            // SGT-PG: a coarser segment's cost is the sum of the bottom-layer
-            // segments it spans, where all of them ran
+            // bottom layer only: a coarser segment's cost is the sum of the
+            // bottom-layer segments it spans, where all of them ran
             for k in 0..lowest {
                 let span = 1usize << (depth - k);
                 measured[k] = measured[depth]
@@ -233,8 +233,8 @@ where
     ) -> Result<(bool, LayerCosts), TrainError> {
         let gd = self.env.spec().goal.flat_dim();
         let mut seq = Self::layer_items(trees, k);
-        let uses_eg = self.cfg.method.uses_generator();
-        let max_replans = if self.cfg.method.uses_reach() {
+        let uses_eg = self.cfg.components.generator;
+        let max_replans = if self.cfg.components.uses_reach() {
             self.cfg.max_replans
         } else {
             0

@@ -6,12 +6,26 @@ use super::*;
 use crate::testing::{CountingGenerator, GreedyAgent, MidpointPlanner, PointEnv};
 use crate::{SubgoalTree, Transition};
 
+/// Neither planner nor generator: the agent alone (plain SAC's switches).
+const FLAT: Components = Components {
+    planner: false,
+    generator: false,
+    bottom_up: true,
+};
+
+/// The planner's tree with its bottom layer only, no generator (SGT-PG's switches).
+const BOTTOM_LAYER_ONLY: Components = Components {
+    planner: true,
+    generator: false,
+    bottom_up: false,
+};
+
 fn trainer(
-    method: Method,
+    components: Components,
     depth: usize,
 ) -> Trainer<PointEnv, GreedyAgent, MidpointPlanner, CountingGenerator> {
     let cfg = TrainerConfig {
-        method,
+        components,
         depth,
         total_env_steps: 2_000,
         episodes_per_task: 1,
@@ -61,7 +75,7 @@ fn credit_assignment_charges_both_child_segments() {
 
 #[test]
 fn episode_builds_every_layer_and_records_planner_data() {
-    let mut tr = trainer(Method::Eatc, 2);
+    let mut tr = trainer(Components::EATC, 2);
     tr.train_task().unwrap();
     // 1 + 2 midpoints sampled top-down
     assert_eq!(tr.state().midpoints.len(), 3);
@@ -101,7 +115,7 @@ impl Agent for StuckAgent {
 #[test]
 fn reach_is_bounded_and_records_failures() {
     let cfg = TrainerConfig {
-        method: Method::Eatc,
+        components: Components::EATC,
         depth: 1,
         max_replans: 2,
         episodes_per_task: 1,
@@ -175,7 +189,7 @@ impl EnvGenerator for Recorder {
 #[test]
 fn bottom_up_restores_the_original_environment_at_every_layer() {
     let cfg = TrainerConfig {
-        method: Method::Eatc,
+        components: Components::EATC,
         depth: 2,
         max_replans: 0,
         episodes_per_task: 1,
@@ -204,40 +218,45 @@ fn bottom_up_restores_the_original_environment_at_every_layer() {
 
 #[test]
 fn ablation_switches_remove_the_components() {
-    for method in Method::ALL {
-        let mut tr = trainer(method, 2);
+    for bits in 0..8u8 {
+        let components = Components {
+            planner: bits & 1 != 0,
+            generator: bits & 2 != 0,
+            bottom_up: bits & 4 != 0,
+        };
+        let mut tr = trainer(components, 2);
         tr.train_task().unwrap();
         let c = tr.take_counters();
         assert_eq!(
             tr.generator.proposals > 0,
-            method.uses_generator(),
-            "{method}: generator calls"
+            components.generator,
+            "{components:?}: generator calls"
         );
-        assert_eq!(c.proposals > 0, method.uses_generator(), "{method}");
+        assert_eq!(c.proposals > 0, components.generator, "{components:?}");
         assert_eq!(
             tr.planner.proposals > 0,
-            method.uses_planner(),
-            "{method}: planner calls"
+            components.planner,
+            "{components:?}: planner calls"
         );
         let layers: std::collections::BTreeSet<_> =
             tr.state().segments.iter().map(|s| s.layer).collect();
-        let want: Vec<usize> = match (method.uses_planner(), method.bottom_up()) {
+        let want: Vec<usize> = match (components.planner, components.bottom_up) {
             (true, true) => vec![0, 1, 2],
-            (true, false) => vec![2], // SGT-PG: the bottom layer only
+            (true, false) => vec![2], // the bottom layer only
             (false, _) => vec![0],
         };
         assert_eq!(
             layers.into_iter().collect::<Vec<_>>(),
             want,
-            "{method}: layers"
+            "{components:?}: layers"
         );
     }
 }
 
 #[test]
 fn greedy_agent_solves_evaluation_and_evaluation_leaves_training_unchanged() {
-    let mut a = trainer(Method::Eatc, 2);
-    let mut b = trainer(Method::Eatc, 2);
+    let mut a = trainer(Components::EATC, 2);
+    let mut b = trainer(Components::EATC, 2);
     let report = a.evaluate(2).unwrap();
     assert_eq!(report.heldout_env.tasks, 2);
     assert!(report.heldout_env.mean_steps > 0.0);
@@ -251,8 +270,8 @@ fn greedy_agent_solves_evaluation_and_evaluation_leaves_training_unchanged() {
 }
 
 #[test]
-fn sgt_pg_charges_coarse_midpoints_with_the_bottom_layer_they_span() {
-    let mut tr = trainer(Method::SgtPg, 2);
+fn bottom_layer_only_charges_coarse_midpoints_with_the_bottom_layer_they_span() {
+    let mut tr = trainer(BOTTOM_LAYER_ONLY, 2);
     tr.train_task().unwrap();
     assert_eq!(tr.generator.proposals, 0, "no generator");
     assert_eq!(tr.take_counters().replans, 0, "no REACH");
@@ -432,12 +451,12 @@ impl Agent for SlowGreedy {
 }
 
 fn line_trainer(
-    method: Method,
+    components: Components,
     depth: usize,
     wait: usize,
 ) -> Trainer<TwoPhaseLine, SlowGreedy, MidpointPlanner, CountingGenerator> {
     let cfg = TrainerConfig {
-        method,
+        components,
         depth,
         episodes_per_task: 1,
         ..Default::default()
@@ -461,12 +480,12 @@ fn test_protocol_waits_for_the_key_step_after_a_timed_out_phase() {
     // the agent dawdles 60 steps: longer than a phase's share of the horizon
     // (50) and than every sub-task budget; it must still be asked to reach
     // phase 0's target (x = 8) before being sent to phase 1's (x = 2)
-    for (method, depth) in [(Method::Sac, 0), (Method::Eatc, 1), (Method::Eatc, 2)] {
-        let mut tr = line_trainer(method, depth, 60);
+    for (components, depth) in [(FLAT, 0), (Components::EATC, 1), (Components::EATC, 2)] {
+        let mut tr = line_trainer(components, depth, 60);
         let task = crate::Env::spec(&tr.env).suite.task(Split::HeldOutEnv, 0);
         let ep = tr.eval_task(task, 0).unwrap();
-        assert!(ep.success, "{method} depth {depth}: {ep:?}");
-        assert_eq!(ep.steps, 60 + 3 + 6, "{method} depth {depth}");
+        assert!(ep.success, "{components:?} depth {depth}: {ep:?}");
+        assert_eq!(ep.steps, 60 + 3 + 6, "{components:?} depth {depth}");
         assert_eq!(ep.progress, 1.0);
     }
     // flat_episode (the baselines' test protocol) likewise
@@ -485,7 +504,7 @@ fn test_protocol_waits_for_the_key_step_after_a_timed_out_phase() {
 
 #[test]
 fn a_key_step_bootstraps_into_the_next_goal_and_the_final_success_is_paid_once() {
-    let mut tr = line_trainer(Method::Sac, 0, 0);
+    let mut tr = line_trainer(FLAT, 0, 0);
     tr.train_task().unwrap();
     let seen = &tr.agent.seen;
     // 3 steps to x = 8 (phase 0's target), 6 back to x = 2
@@ -507,9 +526,9 @@ fn a_key_step_bootstraps_into_the_next_goal_and_the_final_success_is_paid_once()
 
 #[test]
 fn hindsight_relabels_store_extra_transitions_with_achieved_goals() {
-    let mut plain = line_trainer(Method::Sac, 0, 0);
+    let mut plain = line_trainer(FLAT, 0, 0);
     plain.train_task().unwrap();
-    let mut her = line_trainer(Method::Sac, 0, 0);
+    let mut her = line_trainer(FLAT, 0, 0);
     her.cfg.hindsight = 2;
     her.train_task().unwrap();
     // phase 0: 3 steps, phase 1: 6; the last step of each changes the phase
@@ -527,7 +546,7 @@ fn hindsight_relabels_store_extra_transitions_with_achieved_goals() {
 
 #[test]
 fn a_bisecting_test_tree_asks_the_planner_nothing() {
-    let mut tr = trainer(Method::Eatc, 2);
+    let mut tr = trainer(Components::EATC, 2);
     tr.evaluate(2).unwrap();
     let asked = tr.planner.proposals;
     assert!(asked > 0, "the default test tree is the planner's");
@@ -540,4 +559,22 @@ fn a_bisecting_test_tree_asks_the_planner_nothing() {
     // the reference planner bisects too: the same report either way
     tr.cfg.test_tree = TestTree::Planner;
     assert_eq!(tr.evaluate(2).unwrap(), bisected);
+}
+
+#[test]
+fn components_are_not_among_the_serialised_settings() {
+    let cfg = TrainerConfig {
+        components: FLAT,
+        depth: 1,
+        ..Default::default()
+    };
+    let json = serde_json::to_value(&cfg).unwrap();
+    assert!(json.get("components").is_none(), "{json}");
+    let back: TrainerConfig = serde_json::from_value(json).unwrap();
+    assert_eq!(back.depth, 1);
+    assert_eq!(back.components, Components::EATC, "the default");
+    let e = serde_json::from_str::<TrainerConfig>(r#"{"components": {"planner": false}}"#)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("unknown field `components`"), "{e}");
 }
