@@ -444,6 +444,7 @@ impl RunConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     /// `config.toml` records the grid network's view width the agent is built
     /// with (it used to say 300 while the wiring used 325).
@@ -530,5 +531,74 @@ mod tests {
             e.contains("trainer.method: unknown method `poet-ish`"),
             "{e}"
         );
+    }
+
+    /// Every `--set` of every shipped sweep file (experiments/*.toml), with
+    /// each of its methods and benchmarks, resolves to a valid config as
+    /// `eatc train` resolves it.
+    #[test]
+    fn every_shipped_sweep_resolves() {
+        fn flatten(prefix: &str, v: &toml::Value, out: &mut Vec<String>) {
+            match v {
+                toml::Value::Table(t) => {
+                    for (k, v) in t {
+                        let key = if prefix.is_empty() {
+                            k.clone()
+                        } else {
+                            format!("{prefix}.{k}")
+                        };
+                        flatten(&key, v, out);
+                    }
+                }
+                v => out.push(format!("{prefix}={v}")),
+            }
+        }
+        let strings = |t: &toml::Table, key: &str| -> Vec<String> {
+            t[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_str().unwrap().to_string())
+                .collect()
+        };
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments");
+        let mut files = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|e| e != "toml") {
+                continue;
+            }
+            files += 1;
+            let sweep: toml::Table = toml::from_str(&std::fs::read_to_string(&path).unwrap())
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let config = sweep
+                .get("config")
+                .map(|c| path.parent().unwrap().join(c.as_str().unwrap()));
+            let preset = Preset::deserialize(sweep["preset"].clone()).unwrap();
+            let section = |name: &str, key: &str| {
+                let mut sets = Vec::new();
+                if let Some(v) = sweep.get(name).and_then(|t| t.get(key)) {
+                    flatten("", v, &mut sets);
+                }
+                sets
+            };
+            for b in strings(&sweep, "benchmarks") {
+                for m in strings(&sweep, "methods") {
+                    let mut sets = Vec::new();
+                    if let Some(v) = sweep.get("overrides") {
+                        flatten("", v, &mut sets);
+                    }
+                    sets.extend(section("benchmark_overrides", &b));
+                    sets.extend(section("method_overrides", &m));
+                    let base = RunConfig::preset_for_env(preset, &b);
+                    let mut cfg = crate::overrides::resolve(&base, config.as_deref(), &sets)
+                        .unwrap_or_else(|e| panic!("{} {m} {b}: {e:#}", path.display()));
+                    cfg.trainer.set_method(m.parse().unwrap());
+                    cfg.validate()
+                        .unwrap_or_else(|e| panic!("{} {m} {b}: {e:#}", path.display()));
+                }
+            }
+        }
+        assert!(files > 10, "sweep files in {}", dir.display());
     }
 }
