@@ -3,6 +3,7 @@
 
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn workspace_deps() -> BTreeMap<String, BTreeSet<String>> {
@@ -109,5 +110,54 @@ fn only_the_binaries_use_cli_crates() {
         for cli in ["anyhow", "clap", "indicatif"] {
             assert!(!d.contains(cli), "library {name} must not depend on {cli}");
         }
+    }
+}
+
+/// Every `.rs` file under `dir`.
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).expect("readable source folder") {
+        let path = entry.expect("folder entry").path();
+        if path.is_dir() {
+            rust_files(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+/// The trainer is switched by `Components`; the method names and their
+/// switches live with the baselines (`eatc_baselines::Method`), so adding a
+/// method leaves `eatc-core` alone. Its sources name no method: no `Method`
+/// type and no method name as a string.
+#[test]
+fn core_names_no_method() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../crates/eatc-core/src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    assert!(files.len() > 5, "eatc-core's sources at {}", src.display());
+    for f in files {
+        let text = std::fs::read_to_string(&f).expect("readable source");
+        for bad in ["enum Method", "Method::"] {
+            assert!(!text.contains(bad), "{} contains `{bad}`", f.display());
+        }
+        for m in eatc_baselines::Method::ALL {
+            let name = format!("\"{m}\"");
+            assert!(
+                !text.contains(&name),
+                "{} names the method {name}",
+                f.display()
+            );
+        }
+    }
+}
+
+#[test]
+fn the_binary_and_xtask_read_the_method_names_from_the_baselines() {
+    let deps = workspace_deps();
+    for user in ["eatc", "xtask"] {
+        assert!(
+            deps[user].contains("eatc-baselines"),
+            "{user} takes `Method` from eatc-baselines"
+        );
     }
 }
