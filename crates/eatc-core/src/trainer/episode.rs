@@ -129,8 +129,8 @@ where
         let mut unexecuted = vec![0.0f32; depth + 1];
         let mut solved0 = false;
         let mut ret0 = 0.0f32;
-        // SGT-PG runs the bottom layer only (no bottom-up curriculum)
-        let lowest = if self.cfg.method.bottom_up() {
+        // without the bottom-up curriculum only the bottom layer runs (SGT-PG)
+        let lowest = if self.cfg.components.bottom_up {
             0
         } else {
             depth
@@ -167,7 +167,7 @@ where
                 .resize(depth + 1, (0.0, 0.0, 0));
         }
         if hardest > 0 {
-            // SGT-PG (only the bottom layer runs) and the one-layer schedule:
+            // the bottom layer only (SGT-PG) and the one-layer schedule:
             // a coarser segment's cost is the sum of the run layer's segments
             // it spans, where all of them ran
             for k in 0..hardest {
@@ -242,8 +242,8 @@ where
     ) -> Result<(bool, LayerCosts), TrainError> {
         let gd = self.env.spec().goal.flat_dim();
         let mut seq = Self::layer_items(trees, k);
-        let uses_eg = self.cfg.method.uses_generator();
-        let max_replans = if self.cfg.method.uses_reach() {
+        let uses_eg = self.cfg.components.generator;
+        let max_replans = if self.cfg.components.uses_reach() {
             self.cfg.max_replans
         } else {
             0
