@@ -514,7 +514,7 @@ mod tests {
             e.contains("line 3") && e.contains("unknown field `episodes`, expected one of `depth`"),
             "{e}"
         );
-        assert!(e.contains("`test_tree`, or `method`"), "{e}");
+        assert!(e.contains("`layers`, or `method`"), "{e}");
         let e = err("[trainer]\ncomponents = { planner = false }\n");
         assert!(e.contains("unknown field `components`"), "{e}");
         let e = err("[trainer]\ndepth = \"deep\"\n");
@@ -538,21 +538,12 @@ mod tests {
     /// `eatc train` resolves it.
     #[test]
     fn every_shipped_sweep_resolves() {
-        fn flatten(prefix: &str, v: &toml::Value, out: &mut Vec<String>) {
-            match v {
-                toml::Value::Table(t) => {
-                    for (k, v) in t {
-                        let key = if prefix.is_empty() {
-                            k.clone()
-                        } else {
-                            format!("{prefix}.{k}")
-                        };
-                        flatten(&key, v, out);
-                    }
-                }
-                v => out.push(format!("{prefix}={v}")),
-            }
-        }
+        // every leaf of an overrides table as a `--set` argument
+        let flatten = |v: &toml::Value, out: &mut Vec<String>| {
+            let mut leaves = std::collections::BTreeMap::new();
+            crate::resume::flatten("", v, &mut leaves);
+            out.extend(leaves.iter().map(|(k, v)| format!("{k}={v}")));
+        };
         let strings = |t: &toml::Table, key: &str| -> Vec<String> {
             t[key]
                 .as_array()
@@ -578,7 +569,7 @@ mod tests {
             let section = |name: &str, key: &str| {
                 let mut sets = Vec::new();
                 if let Some(v) = sweep.get(name).and_then(|t| t.get(key)) {
-                    flatten("", v, &mut sets);
+                    flatten(v, &mut sets);
                 }
                 sets
             };
@@ -586,7 +577,7 @@ mod tests {
                 for m in strings(&sweep, "methods") {
                     let mut sets = Vec::new();
                     if let Some(v) = sweep.get("overrides") {
-                        flatten("", v, &mut sets);
+                        flatten(v, &mut sets);
                     }
                     sets.extend(section("benchmark_overrides", &b));
                     sets.extend(section("method_overrides", &m));

@@ -36,7 +36,7 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig> {
 }
 
 /// Every leaf of a TOML document as `dotted.key = value`.
-fn flatten(prefix: &str, v: &toml::Value, out: &mut BTreeMap<String, toml::Value>) {
+pub(crate) fn flatten(prefix: &str, v: &toml::Value, out: &mut BTreeMap<String, toml::Value>) {
     match v {
         toml::Value::Table(t) => {
             for (k, v) in t {

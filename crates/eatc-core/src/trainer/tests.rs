@@ -606,22 +606,27 @@ impl Planner for Beyond {
     }
 }
 
-#[test]
-fn a_key_step_passed_on_the_way_to_an_interior_sub_goal_bootstraps_into_the_next_phase() {
+/// `no-eg` at depth 1 on the two-phase line with the [`Beyond`] planner.
+fn beyond_trainer() -> Trainer<TwoPhaseLine, SlowGreedy, Beyond, CountingGenerator> {
     let cfg = TrainerConfig {
         components: NO_EG,
         depth: 1,
         episodes_per_task: 1,
         ..Default::default()
     };
-    let mut tr = Trainer::new(
+    Trainer::new(
         TwoPhaseLine::new(),
         SlowGreedy::default(),
         Beyond::default(),
         CountingGenerator::default(),
         cfg,
         3,
-    );
+    )
+}
+
+#[test]
+fn a_key_step_passed_on_the_way_to_an_interior_sub_goal_bootstraps_into_the_next_phase() {
+    let mut tr = beyond_trainer();
     tr.train_task().unwrap();
     let seen = &tr.agent.seen;
     // layer 1 runs first: 5 -> 6 -> 7 -> 8 toward the sub-goal 9.5, and
@@ -693,19 +698,7 @@ fn components_are_not_among_the_serialised_settings() {
 
 #[test]
 fn the_cheaper_test_tree_keeps_a_proposal_only_where_the_cost_model_prefers_it() {
-    let cfg = TrainerConfig {
-        components: NO_EG,
-        depth: 1,
-        ..Default::default()
-    };
-    let mut tr = Trainer::new(
-        TwoPhaseLine::new(),
-        SlowGreedy::default(),
-        Beyond::default(),
-        CountingGenerator::default(),
-        cfg,
-        3,
-    );
+    let mut tr = beyond_trainer();
     // phase 0's test tree from x = 5 to x = 8: its one midpoint
     let midpoint = |tr: &mut Trainer<_, _, _, _>, tree| {
         tr.cfg.test_tree = tree;
