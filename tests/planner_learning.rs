@@ -9,7 +9,7 @@ use eatc_core::testing::CountingGenerator;
 use eatc_core::trainer::{Components, Trainer, TrainerConfig};
 use eatc_core::{ActMode, Agent, Env, Rng, Stats, TrainError, Transition};
 use eatc_gridworld::{GridConfig, GridEnv, TaskKind};
-use eatc_planner::{PathPlanner, PlannerConfig};
+use eatc_planner::{PathPlanner, PlannerBaseline, PlannerConfig};
 
 /// Greedy: reduce the larger of |dx|, |dy| (read from the input's
 /// `goal − achieved` tail); next to the target, try picking up / placing.
@@ -48,11 +48,12 @@ impl Agent for Greedy {
 }
 
 /// One training run on suite `grid_seed` with planner weights from
-/// `planner_seed`: the bottom layer's mean measured cost over the first block
-/// of 10 tasks and over the last four of `LATER_BLOCKS` later blocks.
+/// `planner_seed` and REINFORCE baseline `baseline`: the bottom layer's mean
+/// measured cost over the first block of 10 tasks and over the last four of
+/// `LATER_BLOCKS` later blocks.
 const LATER_BLOCKS: usize = 12;
 
-fn cost_first_and_last(grid_seed: u64, planner_seed: u64) -> (f64, f64) {
+fn cost_first_and_last(grid_seed: u64, planner_seed: u64, baseline: PlannerBaseline) -> (f64, f64) {
     // one training task, practised repeatedly (as Alg. 3 does for n episodes).
     let grid = GridConfig {
         seed: grid_seed,
@@ -66,6 +67,7 @@ fn cost_first_and_last(grid_seed: u64, planner_seed: u64) -> (f64, f64) {
     let pcfg = PlannerConfig {
         lr: 3e-3,
         policy_steps: 2,
+        baseline,
         ..PlannerConfig::default()
     };
     let planner = PathPlanner::new(
@@ -110,6 +112,36 @@ fn cost_first_and_last(grid_seed: u64, planner_seed: u64) -> (f64, f64) {
     (first, last)
 }
 
+/// The six runs' summed bottom-layer cost, first block and last blocks.
+fn summed_costs(baseline: PlannerBaseline) -> (f64, f64, Vec<String>) {
+    let mut runs = Vec::new();
+    for grid_seed in [3, 4, 5] {
+        for planner_seed in [1, 2] {
+            let (first, last) = cost_first_and_last(grid_seed, planner_seed, baseline);
+            runs.push((grid_seed, planner_seed, first, last));
+        }
+    }
+    let report = runs
+        .iter()
+        .map(|(g, p, f, l)| format!("suite {g} planner {p}: {f:.1} -> {l:.1} ({:.3})", l / f))
+        .collect();
+    let first = runs.iter().map(|r| r.2).sum();
+    let last = runs.iter().map(|r| r.3).sum();
+    (first, last, report)
+}
+
+fn assert_cost_falls(baseline: PlannerBaseline) {
+    let (first, last, report) = summed_costs(baseline);
+    let ratio = last / first;
+    eprintln!("{baseline:?}: summed bottom-layer cost {first:.0} -> {last:.0} ({ratio:.3})");
+    assert!(
+        ratio < 0.9,
+        "{baseline:?}: bottom-layer measured cost, summed over the runs: \
+         {first:.0} -> {last:.0} ({ratio:.3})\n{}",
+        report.join("\n")
+    );
+}
+
 #[test]
 fn planner_measured_cost_falls_on_a_gridworld_task() {
     // Suite seeds 3, 4 and 5 (on seeds 6 and 7 the greedy controller cannot
@@ -128,24 +160,16 @@ fn planner_measured_cost_falls_on_a_gridworld_task() {
     // bisecting prior (`PlannerConfig::prior_weight` = 0.1, which keeps
     // REINFORCE's noise from walking the mean off the path) it falls to
     // 0.842. The bound, 0.9, fails without the pull.
-    let mut ratios = Vec::new();
-    for grid_seed in [3, 4, 5] {
-        for planner_seed in [1, 2] {
-            let (first, last) = cost_first_and_last(grid_seed, planner_seed);
-            ratios.push((grid_seed, planner_seed, first, last, last / first));
-        }
-    }
-    let report: Vec<String> = ratios
-        .iter()
-        .map(|(g, p, f, l, r)| format!("suite {g} planner {p}: {f:.1} -> {l:.1} ({r:.3})"))
-        .collect();
-    let first: f64 = ratios.iter().map(|r| r.2).sum();
-    let last: f64 = ratios.iter().map(|r| r.3).sum();
-    let ratio = last / first;
-    eprintln!("summed bottom-layer cost {first:.0} -> {last:.0} ({ratio:.3})");
-    assert!(
-        ratio < 0.9,
-        "bottom-layer measured cost, summed over the runs: {first:.0} -> {last:.0} ({ratio:.3})\n{}",
-        report.join("\n")
-    );
+    assert_cost_falls(PlannerBaseline::LayerMean);
+}
+
+#[test]
+fn planner_cost_falls_with_the_cost_model_baseline() {
+    // The same six runs with the advantage taken against the cost model's
+    // price of the policy's own mean for each segment: 4839 -> 4175 (0.863).
+    // It learns here about as well as the layer mean (0.842), though on
+    // segments whose costs differ by context it learns faster
+    // (`a_cost_model_baseline_learns_where_segment_costs_differ` in
+    // crates/eatc-planner/src/planner.rs).
+    assert_cost_falls(PlannerBaseline::CostModel);
 }

@@ -53,8 +53,32 @@ pub struct PlannerConfig {
     /// batch-normalised advantages under Adam takes steps of the same size
     /// whether the costs carry a signal or are noise, and the mean drifts off
     /// the path on noise alone (docs/DECISIONS.md). 0 turns it off. Default
-    /// 1.0.
+    /// 0.1.
     pub prior_weight: f32,
+    /// What the policy gradient subtracts from a midpoint's cost
+    /// ([`PlannerBaseline`]). Default `layer_mean`.
+    pub baseline: PlannerBaseline,
+}
+
+/// The baseline of the planner's REINFORCE: what is subtracted from the
+/// cost c(a, g) + c(g, b) of a sampled midpoint g before it weights the
+/// sample's log-probability. Neither depends on the sample, so both leave
+/// the gradient unbiased; they differ in how much of the cost's spread they
+/// remove.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlannerBaseline {
+    /// The running mean of the layer's midpoint costs
+    /// ([`PlannerConfig::baseline_decay`]). It does not know the segment:
+    /// a midpoint of a long parent segment looks worse than one of a short
+    /// segment whatever it does.
+    #[default]
+    LayerMean,
+    /// The cost model's price of the policy's own mean μ for the same
+    /// segment, c_φ(a, μ) + c_φ(μ, b): the advantage says whether the sample
+    /// did better than the planner's current choice for *this* segment.
+    /// Until the cost model is in use (`cost_warmup_steps`), the layer mean.
+    CostModel,
 }
 
 impl Default for PlannerConfig {
@@ -76,6 +100,7 @@ impl Default for PlannerConfig {
             prior_steps_per_unit: 0.0,
             max_grad_norm: 1.0,
             prior_weight: 0.1,
+            baseline: PlannerBaseline::LayerMean,
         }
     }
 }

@@ -12,8 +12,10 @@
 //!   the context (obstacle parameters) lets it plan around obstacles.
 //!   Sampled sub-goals are clamped to the goal space.
 //! - **Training**: REINFORCE on the midpoints of the previous episode, each
-//!   charged c(a, g) + c(g, b) by the trainer, with a running-mean baseline per
-//!   layer and batch-normalised advantages.
+//!   charged c(a, g) + c(g, b) by the trainer, with a baseline (the running
+//!   mean per layer, or the cost model's price of the policy's own mean for
+//!   the same segment: [`PlannerBaseline`]), batch-normalised advantages and
+//!   a pull toward the bisecting prior.
 //! - **Cost model**: an MLP regressing `log(1 + τ)` on D_p's executed
 //!   segments; before enough data, the Euclidean distance scaled to steps.
 //!
@@ -37,6 +39,6 @@ mod config;
 mod error;
 mod planner;
 
-pub use config::PlannerConfig;
+pub use config::{PlannerBaseline, PlannerConfig};
 pub use error::PlannerError;
 pub use planner::PathPlanner;

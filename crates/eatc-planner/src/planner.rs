@@ -1,7 +1,7 @@
 //! [`PathPlanner`]: π_p and c_φ on eatc-tensor.
 
 use crate::error::PlannerError;
-use crate::PlannerConfig;
+use crate::{PlannerBaseline, PlannerConfig};
 use eatc_core::{
     ActMode, MidpointSample, Persist, PersistError, Planner, Rng, SegmentRecord, Space, Stats,
     TrainError,
@@ -192,6 +192,22 @@ impl PathPlanner {
         self.book.cost_updates >= self.cfg.cost_warmup_steps.max(1) as u64
     }
 
+    /// The policy's mean for segment (a, b) in the normalised goal box.
+    fn normalised_mean(&mut self, a: &[f32], b: &[f32], ctx: &[f32]) -> Vec<f32> {
+        let mut x = std::mem::take(&mut self.feats);
+        x.clear();
+        self.features(a, b, ctx, &mut x);
+        let g = &mut self.graph;
+        g.clear();
+        let xin = g.constant(&x, 1, x.len());
+        let off = self.pi_net.forward(g, &self.pi, xin);
+        let off = g.value(off).to_vec();
+        self.feats = x;
+        (0..self.gd())
+            .map(|i| (pre_squash(0.5 * (self.norm(i, a[i]) + self.norm(i, b[i]))) + off[i]).tanh())
+            .collect()
+    }
+
     fn train_policy(
         &mut self,
         mids: &[MidpointSample],
@@ -203,11 +219,32 @@ impl PathPlanner {
         if self.book.baselines.len() <= depth {
             self.book.baselines.resize(depth + 1, None);
         }
-        // advantages against the per-layer running mean (before updating it)
-        let mut adv: Vec<f32> = mids
-            .iter()
-            .map(|m| m.cost - self.book.baselines[m.layer].unwrap_or(m.cost))
-            .collect();
+        // advantages against the baseline: the cost model's price of the
+        // current mean for the same segment, or the per-layer running mean
+        // (before updating it)
+        let by_model = self.cfg.baseline == PlannerBaseline::CostModel && self.cost_model_active();
+        let mut adv: Vec<f32> = if by_model {
+            let mut sum = 0.0;
+            let adv = mids
+                .iter()
+                .map(|m| {
+                    let mu: Vec<f32> = (self.normalised_mean(&m.a, &m.b, &m.ctx).into_iter())
+                        .enumerate()
+                        .map(|(i, v)| self.denorm(i, v))
+                        .collect();
+                    let base =
+                        self.segment_cost(&m.a, &mu, &m.ctx) + self.segment_cost(&mu, &m.b, &m.ctx);
+                    sum += base;
+                    m.cost - base
+                })
+                .collect();
+            stats.set("baseline_model", (sum / n as f32) as f64);
+            adv
+        } else {
+            mids.iter()
+                .map(|m| m.cost - self.book.baselines[m.layer].unwrap_or(m.cost))
+                .collect()
+        };
         let mean = adv.iter().sum::<f32>() / n as f32;
         let var = adv.iter().map(|a| (a - mean) * (a - mean)).sum::<f32>() / n as f32;
         let scale = if n > 1 && var.sqrt() > 1e-6 {
@@ -347,27 +384,16 @@ impl Planner for PathPlanner {
         rng: &mut Rng,
         out: &mut [f32],
     ) {
-        let gd = self.gd();
-        let mut x = std::mem::take(&mut self.feats);
-        x.clear();
-        self.features(a, b, ctx, &mut x);
-        let g = &mut self.graph;
-        g.clear();
-        let xin = g.constant(&x, 1, x.len());
-        let off = self.pi_net.forward(g, &self.pi, xin);
-        let off = g.value(off).to_vec();
+        let mean = self.normalised_mean(a, b, ctx);
         let ls = self.clamped_log_std();
-        for i in 0..gd {
-            let mid = pre_squash(0.5 * (self.norm(i, a[i]) + self.norm(i, b[i])));
-            let mean = (mid + off[i]).tanh();
+        for (i, m) in mean.into_iter().enumerate() {
             let z = match mode {
                 ActMode::Explore => rng.sample::<f32, _>(StandardNormal) * ls[i].exp(),
                 ActMode::Deterministic => 0.0,
             };
             // a sub-goal is a goal: it stays in the goal space
-            out[i] = self.denorm(i, (mean + z).clamp(-1.0, 1.0));
+            out[i] = self.denorm(i, (m + z).clamp(-1.0, 1.0));
         }
-        self.feats = x;
     }
 
     fn segment_cost(&self, a: &[f32], b: &[f32], ctx: &[f32]) -> f32 {
@@ -598,6 +624,115 @@ mod tests {
         assert!(
             without > 3.0 * with,
             "drift {without} without the pull, {with} with"
+        );
+    }
+
+    /// Synthetic segment cost: 100 steps per unit of length, plus a blob of
+    /// 60 steps around (0.5, 0.5) that a segment pays by how close it passes
+    /// to it (an obstacle to go round), plus `hard` (the context's) 150 steps
+    /// for every segment of a hard environment.
+    fn blob_cost(s: &[f32], e: &[f32], hard: bool) -> f32 {
+        let (d, c) = ([e[0] - s[0], e[1] - s[1]], [0.5 - s[0], 0.5 - s[1]]);
+        let len2 = (d[0] * d[0] + d[1] * d[1]).max(1e-12);
+        let t = ((c[0] * d[0] + c[1] * d[1]) / len2).clamp(0.0, 1.0);
+        let (px, py) = (c[0] - t * d[0], c[1] - t * d[1]);
+        let blob = 60.0 * (-(px * px + py * py) / 0.02).exp();
+        100.0 * eatc_core::euclidean(s, e) + blob + if hard { 150.0 } else { 0.0 }
+    }
+
+    /// The mean true cost c(a, μ) + c(μ, b) of the planner's deterministic
+    /// midpoints μ after `updates` REINFORCE updates with `baseline`, on two
+    /// segments through the blob, one in an easy and one in a hard
+    /// environment (the context flag).
+    fn blob_cost_after(baseline: PlannerBaseline, updates: usize, seed: u64) -> f32 {
+        let mut rng = eatc_core::rng_from_seed(seed);
+        let mut p = PathPlanner::new(
+            PlannerConfig {
+                lr: 3e-3,
+                baseline,
+                ..Default::default()
+            },
+            &Space::uniform_box(2, 0.0, 1.0),
+            1,
+            0.05,
+            &mut rng,
+        )
+        .unwrap();
+        let cases = [
+            ([0.2f32, 0.3], [0.8f32, 0.7], false),
+            ([0.3, 0.8], [0.7, 0.2], true),
+        ];
+        let mut segs: Vec<SegmentRecord> = Vec::new();
+        let det_cost = |p: &mut PathPlanner, rng: &mut Rng| {
+            let mut total = 0.0;
+            for (a, b, hard) in &cases {
+                let mut g = [0.0; 2];
+                let ctx = [if *hard { 1.0 } else { 0.0 }];
+                p.propose(a, b, &ctx, ActMode::Deterministic, rng, &mut g);
+                total += blob_cost(a, &g, *hard) + blob_cost(&g, b, *hard);
+            }
+            total / cases.len() as f32
+        };
+        for _ in 0..updates {
+            let mut mids = Vec::new();
+            for _ in 0..4 {
+                for (a, b, hard) in &cases {
+                    let ctx = vec![if *hard { 1.0 } else { 0.0 }];
+                    let mut g = [0.0; 2];
+                    p.propose(a, b, &ctx, ActMode::Explore, &mut rng, &mut g);
+                    let (c1, c2) = (blob_cost(a, &g, *hard), blob_cost(&g, b, *hard));
+                    for (s, e, c) in [(&a[..], &g[..], c1), (&g[..], &b[..], c2)] {
+                        segs.push(SegmentRecord {
+                            start: s.to_vec(),
+                            end: e.to_vec(),
+                            ctx: ctx.clone(),
+                            cost: c,
+                            success: true,
+                            layer: 1,
+                        });
+                    }
+                    mids.push(MidpointSample {
+                        a: a.to_vec(),
+                        b: b.to_vec(),
+                        ctx,
+                        sample: g.to_vec(),
+                        layer: 1,
+                        cost: c1 + c2,
+                    });
+                }
+            }
+            if segs.len() > 4096 {
+                segs.drain(..segs.len() - 4096);
+            }
+            p.train(&mids, &segs, &mut rng).unwrap();
+        }
+        det_cost(&mut p, &mut rng)
+    }
+
+    /// Costs that differ by segment (here: a hard environment adds 150 steps
+    /// to each of its segments) swamp a per-layer baseline: the advantage
+    /// mostly says which segment a sample belonged to. Priced by the cost
+    /// model for the policy's own mean on the same segment, the baseline
+    /// removes that, and the planner learns to route round the blob in fewer
+    /// updates. Measured over seeds 0-3 at 400 updates: untrained 342,
+    /// layer mean 263-313 (mean 289), cost model 252-268 (mean 257); the
+    /// optimum is about 252. Both reach it by 1,500 updates on seed 11.
+    #[test]
+    fn a_cost_model_baseline_learns_where_segment_costs_differ() {
+        let mean = |b: PlannerBaseline, updates: usize| {
+            (0..4).map(|s| blob_cost_after(b, updates, s)).sum::<f32>() / 4.0
+        };
+        let start = mean(PlannerBaseline::LayerMean, 0);
+        let layer = mean(PlannerBaseline::LayerMean, 400);
+        let model = mean(PlannerBaseline::CostModel, 400);
+        eprintln!("blob cost: untrained {start}, layer-mean baseline {layer}, cost-model {model}");
+        assert!(
+            model < start - 60.0,
+            "cost-model baseline {start} -> {model}"
+        );
+        assert!(
+            model < layer - 15.0,
+            "cost-model {model} against layer mean {layer}"
         );
     }
 
