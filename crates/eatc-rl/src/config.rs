@@ -278,7 +278,8 @@ pub struct DiscreteSacConfig {
     /// A return of rewards bounded by `r` cannot exceed `r / (1 − γ)`, so a
     /// target beyond that is the critic's own extrapolation fed back; the
     /// clamp leaves every target within the bound unchanged. Default `None`
-    /// (off).
+    /// (off): the bound depends on the reward scale (the `eatc` binary sets
+    /// 102 for the gridworld, whose scaled returns stay below 101.4).
     pub critic_target_bound: Option<f32>,
     /// Threads of one update (`1` = sequential; `2` or more = two lanes, as
     /// for [`SacConfig::threads`]); results do not depend on it. Default `1`.

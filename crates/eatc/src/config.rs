@@ -273,6 +273,11 @@ impl Default for RunSection {
     }
 }
 
+/// The gridworld agent's bound on its critics' soft targets
+/// (`discrete_sac.critic_target_bound`): the largest return of the scaled
+/// rewards, 1.014 / (1 − 0.99), rounded up.
+pub const GRID_CRITIC_TARGET_BOUND: f32 = 102.0;
+
 impl Default for RunConfig {
     fn default() -> Self {
         RunConfig {
@@ -286,6 +291,14 @@ impl Default for RunConfig {
                     view_dim: eatc_gridworld::VIEW_LEN,
                     ..GridNetConfig::default()
                 }),
+                // a gridworld step pays at most 150 (a layer-0 sub-goal) + 2
+                // (a scavenging key step) + 0.08 (exploration at scale 8),
+                // 1.014 after the trainer's 1/150 scaling, so with gamma =
+                // 0.99 no true return exceeds 101.4: a target
+                // beyond 102 is the critics' own extrapolation, which without
+                // the bound diverged in four of eight EAT-C runs at the
+                // medium preset (docs/DECISIONS.md, docs/RESULTS.md)
+                critic_target_bound: Some(GRID_CRITIC_TARGET_BOUND),
                 ..DiscreteSacConfig::default()
             },
             planner: PlannerConfig::default(),
@@ -454,6 +467,23 @@ mod tests {
             let c = RunConfig::preset_for_env(preset, "gridworld-salad");
             let g = c.discrete_sac.grid_net.expect("the grid network");
             assert_eq!(g.view_dim, eatc_gridworld::VIEW_LEN, "{preset:?}");
+        }
+    }
+
+    /// Every preset bounds the gridworld critics' targets (without the bound
+    /// half of the medium-preset EAT-C runs diverged), and the bound is above
+    /// the largest true return of the scaled rewards.
+    #[test]
+    fn every_preset_bounds_the_grid_critics_targets() {
+        for preset in [Preset::Smoke, Preset::Small, Preset::Medium, Preset::Paper] {
+            let c = RunConfig::preset_for_env(preset, "gridworld-scavenging");
+            let b = c.discrete_sac.critic_target_bound;
+            assert_eq!(b, Some(GRID_CRITIC_TARGET_BOUND), "{preset:?}");
+            // the largest step reward: a layer-0 sub-goal, a scavenging key
+            // step and an exploration bonus at scale 8
+            let max_reward = (150.0 + 2.0 + 0.08) * c.trainer.config().reward_scale;
+            let max_return = max_reward / (1.0 - c.discrete_sac.gamma);
+            assert!(b.unwrap() >= max_return, "{preset:?}: {b:?} < {max_return}");
         }
     }
 
