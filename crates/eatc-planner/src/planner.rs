@@ -513,18 +513,20 @@ mod tests {
     use super::*;
 
     fn planner(seed: u64) -> (PathPlanner, Rng) {
-        let mut rng = eatc_core::rng_from_seed(seed);
-        let p = PathPlanner::new(
+        planner_with(
             PlannerConfig {
                 lr: 3e-3,
                 ..Default::default()
             },
-            &Space::uniform_box(2, 0.0, 1.0),
-            1,
-            0.05,
-            &mut rng,
+            seed,
         )
-        .unwrap();
+    }
+
+    /// A planner with `cfg` over the unit square, one context value,
+    /// tolerance 0.05, built from (and returned with) the RNG of `seed`.
+    fn planner_with(cfg: PlannerConfig, seed: u64) -> (PathPlanner, Rng) {
+        let mut rng = eatc_core::rng_from_seed(seed);
+        let p = PathPlanner::new(cfg, &Space::uniform_box(2, 0.0, 1.0), 1, 0.05, &mut rng).unwrap();
         (p, rng)
     }
 
@@ -567,18 +569,13 @@ mod tests {
     /// `updates` REINFORCE updates on costs that are pure noise (independent
     /// of the sub-goal), over a few segments.
     fn drift_on_noise(prior_weight: f32, updates: usize) -> f32 {
-        let mut rng = eatc_core::rng_from_seed(7);
-        let mut p = PathPlanner::new(
+        let (mut p, mut rng) = planner_with(
             PlannerConfig {
                 prior_weight,
                 ..Default::default()
             },
-            &Space::uniform_box(2, 0.0, 1.0),
-            1,
-            0.05,
-            &mut rng,
-        )
-        .unwrap();
+            7,
+        );
         let segs = [
             ([0.1f32, 0.1], [0.9f32, 0.9]),
             ([0.2, 0.8], [0.8, 0.2]),
@@ -645,19 +642,14 @@ mod tests {
     /// segments through the blob, one in an easy and one in a hard
     /// environment (the context flag).
     fn blob_cost_after(baseline: PlannerBaseline, updates: usize, seed: u64) -> f32 {
-        let mut rng = eatc_core::rng_from_seed(seed);
-        let mut p = PathPlanner::new(
+        let (mut p, mut rng) = planner_with(
             PlannerConfig {
                 lr: 3e-3,
                 baseline,
                 ..Default::default()
             },
-            &Space::uniform_box(2, 0.0, 1.0),
-            1,
-            0.05,
-            &mut rng,
-        )
-        .unwrap();
+            seed,
+        );
         let cases = [
             ([0.2f32, 0.3], [0.8f32, 0.7], false),
             ([0.3, 0.8], [0.7, 0.2], true),
