@@ -468,7 +468,7 @@ where
                 ret: log.ret,
                 collided: log.collided,
                 steps: log.steps,
-                progress: 0.0,
+                ..EvalEpisode::default()
             }
             .with_progress_of(&*env))
         })

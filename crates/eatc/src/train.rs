@@ -121,6 +121,20 @@ pub fn metrics_row(
             &format!("charts/progress_{name}"),
             r.mean_progress,
         );
+        put(
+            &mut row,
+            &format!("charts/last_phase_reached_{name}"),
+            r.last_phase_episodes as f64 / r.tasks.max(1) as f64,
+        );
+        put(
+            &mut row,
+            &format!("charts/last_phase_closure_{name}"),
+            if r.last_phase_episodes == 0 {
+                f64::NAN
+            } else {
+                r.mean_last_phase_closure
+            },
+        );
     }
     let ratio = |a: u64, b: u64| {
         if b == 0 {

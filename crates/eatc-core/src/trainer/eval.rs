@@ -28,6 +28,17 @@ pub struct SplitReport {
     /// Mean fraction of key steps (phases) completed.
     #[serde(default)]
     pub mean_progress: f64,
+    /// Episodes that reached the last phase of a task of two or more phases
+    /// (the pusher's push, the gridworld's final trip).
+    #[serde(default)]
+    pub last_phase_episodes: usize,
+    /// Mean [`EvalEpisode::last_phase_closure`] over those episodes (0 when
+    /// there are none): how much of the distance between where the last
+    /// phase's achieved goal started and its target the agent closed — on
+    /// the pusher, how far it pushed the object toward the goal once it had
+    /// reached the pushing side.
+    #[serde(default)]
+    pub mean_last_phase_closure: f64,
 }
 
 /// The two Table 2 columns.
@@ -53,6 +64,13 @@ pub struct EvalEpisode {
     /// Fraction of the task's phases (key steps) completed, in [0, 1]: a
     /// graded measure of progress where success is still rare.
     pub progress: f32,
+    /// For a task of two or more phases whose last phase the episode
+    /// reached: `(d₀ − d) / d₀`, where `d₀` is the goal distance from the
+    /// last phase's start endpoint (the task's reset state: the pusher's
+    /// object at reset) to its target and `d` that of the achieved goal at
+    /// the end of the episode. 1 = closed completely, 0 = no progress,
+    /// negative = moved away. `None` when the last phase was not reached.
+    pub last_phase_closure: Option<f32>,
 }
 
 impl EvalEpisode {
@@ -60,8 +78,26 @@ impl EvalEpisode {
     pub fn with_progress_of<E: crate::GoalEnv + ?Sized>(mut self, env: &E) -> Self {
         let phases = env.phases().max(1);
         self.progress = (env.phase().min(phases) as f32) / phases as f32;
+        self.last_phase_closure = last_phase_closure(env);
         self
     }
+}
+
+/// [`EvalEpisode::last_phase_closure`] of the environment's current state.
+fn last_phase_closure<E: crate::GoalEnv + ?Sized>(env: &E) -> Option<f32> {
+    let phases = env.phases();
+    if phases < 2 || env.phase() + 1 < phases {
+        return None;
+    }
+    let gd = env.spec().goal.flat_dim();
+    let (mut start, mut target, mut achieved) = (vec![0.0; gd], vec![0.0; gd], vec![0.0; gd]);
+    env.phase_endpoints(phases - 1, &mut start, &mut target);
+    env.achieved_goal(&mut achieved);
+    let d0 = env.goal_distance(&start, &target);
+    if d0 <= f32::EPSILON {
+        return None;
+    }
+    Some((d0 - env.goal_distance(&achieved, &target)) / d0)
 }
 
 /// What a recorded test episode shows its observer at every frame
@@ -117,6 +153,13 @@ pub fn evaluate_with(
             r.collision_rate += e.collided as u8 as f64;
             r.mean_steps += e.steps as f64;
             r.mean_progress += e.progress as f64;
+            if let Some(c) = e.last_phase_closure {
+                r.last_phase_episodes += 1;
+                r.mean_last_phase_closure += c as f64;
+            }
+        }
+        if r.last_phase_episodes > 0 {
+            r.mean_last_phase_closure /= r.last_phase_episodes as f64;
         }
         for v in [
             &mut r.success_rate,

@@ -468,11 +468,12 @@ impl crate::Restore for TwoPhaseLine {
 }
 
 /// Stands still for its first `wait` steps, then moves greedily toward the
-/// goal of its input (`obs ⊕ goal ⊕ (goal − achieved)`); records what it is
-/// shown.
+/// goal of its input (`obs ⊕ goal ⊕ (goal − achieved)`), and stands still
+/// again after `stop_after` steps if set; records what it is shown.
 #[derive(Default)]
 struct SlowGreedy {
     wait: usize,
+    stop_after: Option<usize>,
     steps: usize,
     seen: Vec<(Vec<f32>, f32, Vec<f32>, bool)>,
 }
@@ -481,7 +482,8 @@ impl Agent for SlowGreedy {
     fn act(&mut self, input: &[f32], _: ActMode, _: &mut Rng, a: &mut [f32]) {
         self.steps += 1;
         let d = input[2];
-        a[0] = if self.steps <= self.wait || d.abs() < 1e-6 {
+        let stopped = self.stop_after.is_some_and(|n| self.steps > n);
+        a[0] = if self.steps <= self.wait || stopped || d.abs() < 1e-6 {
             0.0
         } else {
             d.signum()
@@ -546,6 +548,31 @@ fn test_protocol_waits_for_the_key_step_after_a_timed_out_phase() {
     crate::Env::reset(&mut env, task, &mut rng, &mut obs);
     let ep = flat_episode(&mut env, &mut agent, &mut rng, None, &mut |_| {});
     assert!(ep.success, "{ep:?}");
+}
+
+#[test]
+fn evaluation_measures_how_much_of_the_last_phase_was_closed() {
+    // phase 1 runs from x = 8 (its start endpoint) to x = 2: 6 to close
+    let closure = |wait, stop_after| {
+        let mut tr = line_trainer(FLAT, 0, wait);
+        tr.agent.stop_after = stop_after;
+        let task = crate::Env::spec(&tr.env).suite.task(Split::HeldOutEnv, 0);
+        tr.eval_task(task, 0).unwrap().last_phase_closure
+    };
+    // solved: x ends within 0.5 of 2 (greedy steps of 1: x = 2)
+    assert_eq!(closure(0, None), Some(1.0));
+    // the key step at step 3 (x = 8), 3 steps back to x = 5, then it stops
+    assert_eq!(closure(0, Some(6)), Some(0.5));
+    // it stops on the key step: no progress in the last phase
+    assert_eq!(closure(0, Some(3)), Some(0.0));
+    // never moves: the last phase is never reached
+    assert_eq!(closure(1000, None), None);
+    // the report averages over the episodes that reached the last phase
+    let mut tr = line_trainer(FLAT, 0, 0);
+    tr.agent.stop_after = Some(6);
+    let r = tr.evaluate(1).unwrap().heldout_env;
+    assert_eq!(r.last_phase_episodes, 1);
+    assert!((r.mean_last_phase_closure - 0.5).abs() < 1e-9, "{r:?}");
 }
 
 #[test]
