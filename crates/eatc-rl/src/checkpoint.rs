@@ -80,32 +80,42 @@ pub enum ReplaySave {
     Skip,
 }
 
-struct Blob {
-    shape: Vec<usize>,
-    bytes: Vec<u8>,
+/// An `f32` array borrowed for writing: on a little-endian machine its
+/// bytes are the file's bytes, so nothing is copied.
+struct F32View<'a> {
+    shape: &'a [usize],
+    data: &'a [f32],
 }
 
-impl safetensors::View for &Blob {
+impl safetensors::View for &F32View<'_> {
     fn dtype(&self) -> Dtype {
         Dtype::F32
     }
     fn shape(&self) -> &[usize] {
-        &self.shape
+        self.shape
     }
     fn data(&self) -> std::borrow::Cow<'_, [u8]> {
-        std::borrow::Cow::Borrowed(&self.bytes)
+        if cfg!(target_endian = "little") {
+            std::borrow::Cow::Borrowed(bytemuck::cast_slice(self.data))
+        } else {
+            std::borrow::Cow::Owned(self.data.iter().flat_map(|v| v.to_le_bytes()).collect())
+        }
     }
     fn data_len(&self) -> usize {
-        self.bytes.len()
+        self.data.len() * 4
     }
 }
 
-/// Write named `f32` arrays (`name`, shape, data) to a safetensors file.
+/// Write named `f32` arrays (`name`, shape, data) to a safetensors file,
+/// streaming each array from where it lies: a replay buffer of a gigabyte
+/// is written without a second copy of it in memory (the whole file used to
+/// be assembled in memory first, which tripled a run's footprint while it
+/// checkpointed).
 pub(crate) fn save_arrays(
     path: &Path,
     arrays: &[(String, Vec<usize>, &[f32])],
 ) -> Result<(), RlError> {
-    let blobs: Vec<(String, Blob)> = arrays
+    let views: Vec<(&str, F32View<'_>)> = arrays
         .iter()
         .map(|(name, shape, data)| {
             assert_eq!(
@@ -113,22 +123,15 @@ pub(crate) fn save_arrays(
                 data.len(),
                 "save_arrays: `{name}` shape"
             );
-            let mut bytes = Vec::with_capacity(data.len() * 4);
-            for v in *data {
-                bytes.extend_from_slice(&v.to_le_bytes());
-            }
-            (
-                name.clone(),
-                Blob {
-                    shape: shape.clone(),
-                    bytes,
-                },
-            )
+            (name.as_str(), F32View { shape, data })
         })
         .collect();
-    let bytes = safetensors::serialize(blobs.iter().map(|(n, b)| (n.as_str(), b)), None)
-        .map_err(|e| RlError::ckpt(path, e.to_string()))?;
-    std::fs::write(path, bytes).map_err(|e| RlError::io(path, e))
+    safetensors::serialize_to_file(views.iter().map(|(n, v)| (*n, v)), None, path).map_err(|e| {
+        match e {
+            safetensors::SafeTensorError::IoError(e) => RlError::io(path, e),
+            e => RlError::ckpt(path, e.to_string()),
+        }
+    })
 }
 
 /// Named arrays read from a safetensors file.
