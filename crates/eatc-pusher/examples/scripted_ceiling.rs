@@ -2,7 +2,12 @@
 //! split of the default suite (and of an obstacle-free one) and report its
 //! solve rate per split, the rate every learning result is read against.
 //!
-//! `cargo run --release -p eatc-pusher --example scripted_ceiling -- [train tasks] [seed]`
+//! `cargo run --release -p eatc-pusher --example scripted_ceiling -- [train tasks] [seed] [noise]`
+//!
+//! `noise` (default 0) adds independent Gaussian noise of that standard
+//! deviation to every action component before clipping: how much of the
+//! ceiling survives an imprecise policy (a stochastic SAC policy's actions
+//! scatter like this around their mean).
 //!
 //! Training tasks: the first `train tasks` (default 200) in (env, task) order
 //! spread over all training environments (task k of env e for k = 0, 1, …);
@@ -11,10 +16,18 @@
 
 use eatc_core::{rng_from_seed, Env, GoalEnv, Split, TaskRef};
 use eatc_pusher::{PusherConfig, PusherEnv, ScriptedPusher};
+use rand::Rng as _;
 use std::time::Instant;
 
+/// A standard normal sample (Box–Muller).
+fn normal(rng: &mut eatc_core::Rng) -> f32 {
+    let u: f32 = rng.random::<f32>().max(f32::MIN_POSITIVE);
+    let v: f32 = rng.random();
+    (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * v).cos()
+}
+
 /// (solved, reached the pushing side, steps of the solved ones)
-fn run(env: &mut PusherEnv, tasks: &[TaskRef]) -> (usize, usize, usize) {
+fn run(env: &mut PusherEnv, tasks: &[TaskRef], noise: f32) -> (usize, usize, usize) {
     let spec = env.spec().clone();
     let mut rng = rng_from_seed(0);
     let mut obs = vec![0.0; spec.observation.flat_dim()];
@@ -27,6 +40,11 @@ fn run(env: &mut PusherEnv, tasks: &[TaskRef]) -> (usize, usize, usize) {
         let mut key = false;
         loop {
             ctl.act(env, &mut act);
+            if noise > 0.0 {
+                for a in &mut act {
+                    *a = (*a + noise * normal(&mut rng)).clamp(-1.0, 1.0);
+                }
+            }
             let out = env.step(&act, &mut rng, &mut obs);
             key |= env.phase() >= 1;
             if out.success {
@@ -59,6 +77,7 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let n_train: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(200);
     let seed: u64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(0);
+    let noise: f32 = args.next().and_then(|a| a.parse().ok()).unwrap_or(0.0);
     println!("| obstacles | split | tasks | solved | rate | key step | mean steps (solved) |");
     println!("|---|---|---|---|---|---|---|");
     for n_obstacles in [6, 0] {
@@ -89,7 +108,7 @@ fn main() {
             ("held-out environments", envs),
             ("held-out tasks", new),
         ] {
-            let (s, k, steps) = run(&mut env, &tasks);
+            let (s, k, steps) = run(&mut env, &tasks, noise);
             println!(
                 "| {n_obstacles} | {name} | {} | {s} | {:.1} % | {:.1} % | {:.0} |",
                 tasks.len(),

@@ -295,10 +295,17 @@ impl PusherEnv {
         self.ep.prev_dist = self.phase_distance(0);
     }
 
-    /// Turn the action into a base velocity and new joint angles. A motion that
-    /// would bring an arm link into a wall or obstacle (or deeper into one)
-    /// stalls: the first of (v, q'), (v, q), (0, q'), (0, q) that keeps the
-    /// arm's clearance is used.
+    /// Turn the action into a base velocity and new joint angles. An arm
+    /// link may not move into a wall or obstacle (or deeper into one); the
+    /// part of the motion that is free goes ahead, as a compliant arm in
+    /// contact would let it: the base tries its commanded velocity, then each
+    /// axis component alone (sliding along an axis-aligned box or wall), then
+    /// standing still; at the first base motion the current arm allows, the
+    /// commanded joint angles are taken if they fit, else each joint's new
+    /// angle in turn where it keeps the clearance (the blocked joints hold).
+    /// Before, one blocked link froze the whole robot — base and every joint —
+    /// and a deterministic policy pressing against an obstacle stayed frozen
+    /// for the rest of the episode.
     fn plan_action(&self, action: &[f32]) -> ([f32; 2], [f32; N_JOINTS]) {
         assert_eq!(
             action.len(),
@@ -327,10 +334,22 @@ impl PusherEnv {
         let ok = |v: [f32; 2], q: &[f32; N_JOINTS]| {
             arm_clearance([p[0] + v[0] * dt, p[1] + v[1] * dt], q, theta) >= floor
         };
-        for (v, q) in [(v, q1), (v, q0), ([0.0; 2], q1)] {
-            if ok(v, &q) {
-                return (v, q);
+        for vb in [v, [v[0], 0.0], [0.0, v[1]], [0.0; 2]] {
+            if ok(vb, &q1) {
+                return (vb, q1);
             }
+            if !ok(vb, &q0) {
+                continue;
+            }
+            let mut q = q0;
+            for i in 0..N_JOINTS {
+                let mut t = q;
+                t[i] = q1[i];
+                if ok(vb, &t) {
+                    q = t;
+                }
+            }
+            return (vb, q);
         }
         ([0.0; 2], q0)
     }

@@ -843,3 +843,47 @@ fn perturbations_never_cover_a_protected_subgoal() {
     assert!(checked > 5 && protected == checked, "{protected}/{checked}");
     assert_eq!(env.perturbation_stats().protected, protected as u64);
 }
+
+#[test]
+fn an_arm_pressed_against_a_box_lets_the_base_slide_along_it() {
+    let mut env = PusherEnv::new(PusherConfig {
+        n_obstacles: 2,
+        ..small(13)
+    })
+    .unwrap();
+    let mut rng = rng_from_seed(0);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    env.reset(task(0, 0), &mut rng, &mut obs);
+    // the arm starts stretched along +y: a flat bar 2.5 mm above its tip
+    // capsule, the second obstacle out of the way in a corner
+    let s = env.robot_state();
+    let bottom = s.ee[1] + 0.005 + 0.0025;
+    let bar = [
+        s.ee[0],
+        bottom + 0.005,
+        0.08,
+        0.01,
+        -0.45,
+        -0.45,
+        0.02,
+        0.02,
+    ];
+    assert_eq!(env.set_params(&bar), Perturbation::Accepted);
+    // drive up and right with the arm held: the tip meets the bar after one
+    // step; the base must go on sliding right along it, not freeze
+    for _ in 0..10 {
+        env.step(&[1.0, 1.0, 0.0, 0.0, 0.0, 0.0], &mut rng, &mut obs);
+        let now = env.robot_state();
+        assert!(
+            arm_clearance(now.base, &now.joints, env.obstacles()) >= -1e-5,
+            "the arm went into the bar: {now:?}"
+        );
+    }
+    let after = env.robot_state();
+    let (dx, dy) = (after.base[0] - s.base[0], after.base[1] - s.base[1]);
+    assert!(dy <= 0.003, "the base rose {dy} m into the bar's way");
+    assert!(
+        dx >= 0.02,
+        "the base moved only {dx} m along the bar in 10 steps of 2.5 mm"
+    );
+}
