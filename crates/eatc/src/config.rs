@@ -273,6 +273,22 @@ impl Default for RunSection {
     }
 }
 
+/// The continuous SAC's target entropy on the pusher (`sac.target_entropy`;
+/// Table 5's −dim(A) = −6 elsewhere). At −6 the policy's action noise fell to
+/// σ ≈ 0.1 within 30k steps and the robot stopped exploring; flat SAC at
+/// 300k steps, 4 seeds, with this and [`PUSHER_EXPLORATION_SCALE`]: 4.2 %
+/// success on new environments and 41 % key steps, against 0 % and 22–27 %
+/// with the paper's values (docs/DECISIONS.md, docs/RESULTS.md).
+pub const PUSHER_TARGET_ENTROPY: f32 = 0.0;
+
+/// The pusher's shaping scale (`pusher.exploration_scale`): the paper's 8.0
+/// of hierarchical RL, value disagreement and Ecological RL, for every
+/// method, where the pusher crate keeps the paper's 0.3 of EAT-C, ALP-GMM and
+/// POET. At 0.3 the potential-based term pays ≈ 2 for a whole push against
+/// 150 at the goal and flat SAC closed 2–7 % of the object's distance to the
+/// goal after the key step; at 8, 10–36 %.
+pub const PUSHER_EXPLORATION_SCALE: f32 = 8.0;
+
 /// The gridworld agent's bound on its critics' soft targets
 /// (`discrete_sac.critic_target_bound`): the largest return of the scaled
 /// rewards, 1.014 / (1 − 0.99), rounded up.
@@ -321,7 +337,9 @@ impl RunConfig {
     /// the gridworld tasks the paper's 10M steps (App. B) instead of 1M, and
     /// the arm stores 4 hindsight relabels per transition (flat SAC at the
     /// small preset: 0% held-out success in 60k steps without, 5% and 18% on
-    /// seeds 0 and 1 with them; docs/DECISIONS.md).
+    /// seeds 0 and 1 with them; docs/DECISIONS.md), and the pusher explores
+    /// more: SAC's target entropy [`PUSHER_TARGET_ENTROPY`] and the shaping
+    /// scale [`PUSHER_EXPLORATION_SCALE`].
     pub fn preset_for_env(preset: Preset, env: &str) -> Self {
         let mut c = RunConfig::preset(preset);
         c.run.env = env.to_string();
@@ -330,6 +348,10 @@ impl RunConfig {
         }
         if env == "arm" {
             c.trainer.hindsight = 4;
+        }
+        if env == "pusher" {
+            c.sac.target_entropy = Some(PUSHER_TARGET_ENTROPY);
+            c.pusher.exploration_scale = PUSHER_EXPLORATION_SCALE;
         }
         c
     }
@@ -494,6 +516,14 @@ mod tests {
         let pusher = RunConfig::preset_for_env(Preset::Paper, "pusher");
         assert_eq!(pusher.trainer.total_env_steps, 1_000_000);
         assert_eq!(pusher.trainer.hindsight, 0);
+        // the pusher's exploration settings, for every preset and method
+        for preset in [Preset::Smoke, Preset::Small, Preset::Medium, Preset::Paper] {
+            let c = RunConfig::preset_for_env(preset, "pusher");
+            assert_eq!(c.sac.target_entropy, Some(PUSHER_TARGET_ENTROPY));
+            assert_eq!(c.pusher.exploration_scale, PUSHER_EXPLORATION_SCALE);
+            let arm = RunConfig::preset_for_env(preset, "arm");
+            assert_eq!(arm.sac.target_entropy, None, "the arm keeps −dim(A)");
+        }
         assert_eq!(
             RunConfig::preset_for_env(Preset::Small, "arm")
                 .trainer
