@@ -303,9 +303,9 @@ impl PusherEnv {
     /// standing still; at the first base motion the current arm allows, the
     /// commanded joint angles are taken if they fit, else each joint's new
     /// angle in turn where it keeps the clearance (the blocked joints hold).
-    /// Before, one blocked link froze the whole robot — base and every joint —
-    /// and a deterministic policy pressing against an obstacle stayed frozen
-    /// for the rest of the episode.
+    /// Stopping the whole robot on one blocked link would leave a
+    /// deterministic policy that presses against an obstacle frozen there
+    /// for the rest of the episode (docs/benchmarks/pusher.md).
     fn plan_action(&self, action: &[f32]) -> ([f32; 2], [f32; N_JOINTS]) {
         assert_eq!(
             action.len(),

@@ -108,9 +108,9 @@ impl safetensors::View for &F32View<'_> {
 
 /// Write named `f32` arrays (`name`, shape, data) to a safetensors file,
 /// streaming each array from where it lies: a replay buffer of a gigabyte
-/// is written without a second copy of it in memory (the whole file used to
-/// be assembled in memory first, which tripled a run's footprint while it
-/// checkpointed).
+/// is written without a copy of it in memory (assembling the file in memory
+/// first would triple a run's footprint while it checkpoints;
+/// docs/PERFORMANCE.md).
 pub(crate) fn save_arrays(
     path: &Path,
     arrays: &[(String, Vec<usize>, &[f32])],
