@@ -485,7 +485,7 @@ mod tests {
     /// with (it used to say 300 while the wiring used 325).
     #[test]
     fn recorded_grid_view_width_is_the_gridworld_view() {
-        for preset in [Preset::Smoke, Preset::Small, Preset::Medium, Preset::Paper] {
+        for &preset in <Preset as clap::ValueEnum>::value_variants() {
             let c = RunConfig::preset_for_env(preset, "gridworld-salad");
             let g = c.discrete_sac.grid_net.expect("the grid network");
             assert_eq!(g.view_dim, eatc_gridworld::VIEW_LEN, "{preset:?}");
@@ -497,7 +497,7 @@ mod tests {
     /// the largest true return of the scaled rewards.
     #[test]
     fn every_preset_bounds_the_grid_critics_targets() {
-        for preset in [Preset::Smoke, Preset::Small, Preset::Medium, Preset::Paper] {
+        for &preset in <Preset as clap::ValueEnum>::value_variants() {
             let c = RunConfig::preset_for_env(preset, "gridworld-scavenging");
             let b = c.discrete_sac.critic_target_bound;
             assert_eq!(b, Some(GRID_CRITIC_TARGET_BOUND), "{preset:?}");
@@ -517,7 +517,7 @@ mod tests {
         assert_eq!(pusher.trainer.total_env_steps, 1_000_000);
         assert_eq!(pusher.trainer.hindsight, 0);
         // the pusher's exploration settings, for every preset and method
-        for preset in [Preset::Smoke, Preset::Small, Preset::Medium, Preset::Paper] {
+        for &preset in <Preset as clap::ValueEnum>::value_variants() {
             let c = RunConfig::preset_for_env(preset, "pusher");
             assert_eq!(c.sac.target_entropy, Some(PUSHER_TARGET_ENTROPY));
             assert_eq!(c.pusher.exploration_scale, PUSHER_EXPLORATION_SCALE);
