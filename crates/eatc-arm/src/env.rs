@@ -30,7 +30,7 @@ use std::collections::HashMap;
 ///
 /// Reward per step: the goal-distance shaping
 /// `goal_shaping_scale · (d_{t−1} − d_t) / goal_shaping_unit` (d = end effector
-/// → goal), the optional speed term (`exploration_scale`, default off), plus
+/// → goal, or → the pursued sub-goal, [`GoalEnv::pursue`]), the optional speed term (`exploration_scale`, default off), plus
 /// `success_reward` once on the step that reaches the goal or
 /// `collision_reward` on the step that collides (both terminate the episode;
 /// [`GoalEnv::collided`] reports the collision).
@@ -176,6 +176,7 @@ impl ArmEnv {
             phase: 0,
             done: false,
             last_step_collided: false,
+            pursued: None,
         };
         let mut env = ArmEnv {
             cfg,
@@ -329,6 +330,7 @@ impl ArmEnv {
             phase: 0,
             done: false,
             last_step_collided: false,
+            pursued: None,
         };
         self.info = ArmStepInfo {
             collided: false,
@@ -431,7 +433,8 @@ impl Env for ArmEnv {
         self.state.steps += 1;
         let goal = DVec3::from_array(self.state.goal);
         let moved = (ee - prev_ee).length() / (self.cfg.max_ee_speed * dt);
-        let progress = (prev_ee - goal).length() - (ee - goal).length();
+        let toward = self.state.pursued.map_or(goal, DVec3::from_array);
+        let progress = (prev_ee - toward).length() - (ee - toward).length();
         let mut reward = self.cfg.goal_shaping_scale * progress / self.cfg.goal_shaping_unit
             + self.cfg.exploration_scale * 0.01 * moved.min(1.0);
         let mut out = StepOutcome::default();
@@ -467,6 +470,11 @@ impl Env for ArmEnv {
 impl GoalEnv for ArmEnv {
     fn phases(&self) -> usize {
         1
+    }
+    /// The goal-distance shaping measures progress toward `goal` (an interior
+    /// end-effector sub-goal), or toward the task's goal with `None`.
+    fn pursue(&mut self, goal: Option<&[f32]>) {
+        self.state.pursued = goal.map(|g| [g[0] as f64, g[1] as f64, g[2] as f64]);
     }
     fn phase(&self) -> usize {
         self.state.phase

@@ -34,6 +34,11 @@ pub struct ArmState {
     pub done: bool,
     /// The last step ended in a collision.
     pub last_step_collided: bool,
+    /// The interior sub-goal the agent pursues
+    /// ([`GoalEnv::pursue`](eatc_core::GoalEnv::pursue)): the goal-distance
+    /// shaping measures progress toward it; `None` (after a reset) toward
+    /// the goal.
+    pub pursued: Option<[f64; 3]>,
 }
 
 /// What a suite task loads: obstacles θ, the start configuration, the goal

@@ -247,6 +247,34 @@ fn driving_into_an_obstacle_terminates_and_is_counted() {
 }
 
 #[test]
+fn a_pursued_sub_goal_redirects_the_goal_shaping() {
+    // a step toward the goal, measured against a pursued sub-goal at the
+    // start: it moves away from the sub-goal and is paid negatively
+    let mut env = ArmEnv::new(small(ActionMode::CartesianVelocity)).unwrap();
+    let cfg = env.config().clone();
+    let mut rng = rng_from_seed(5);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    env.reset(env.spec().suite.task(Split::Train, 0), &mut rng, &mut obs);
+    let saved = env.save_state();
+    let a = greedy(&env);
+    let toward_goal = env.step(&a, &mut rng, &mut obs).reward;
+    env.restore_state(&saved);
+    let start = env.state().ee;
+    env.pursue(Some(&[start[0] as f32, start[1] as f32, start[2] as f32]));
+    let out = env.step(&a, &mut rng, &mut obs);
+    let moved = (DVec3::from_array(env.state().ee) - DVec3::from_array(start)).length();
+    assert!(toward_goal > 0.0, "{toward_goal}");
+    let want = -cfg.goal_shaping_scale * moved / cfg.goal_shaping_unit;
+    assert!(
+        (f64::from(out.reward) - want).abs() < 1e-3,
+        "{} vs {want}",
+        out.reward
+    );
+    env.reset(env.spec().suite.task(Split::Train, 0), &mut rng, &mut obs);
+    assert_eq!(env.state().pursued, None, "a reset pursues the goal again");
+}
+
+#[test]
 fn reward_is_goal_distance_shaping_that_telescopes() {
     let mut env = ArmEnv::new(small(ActionMode::CartesianVelocity)).unwrap();
     let cfg = env.config().clone();

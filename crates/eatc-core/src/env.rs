@@ -202,6 +202,17 @@ pub trait GoalEnv: Env {
     fn project_subgoal(&self, g: &mut [f32]) {
         self.spec().goal.clip(g);
     }
+    /// The goal the agent pursues from now on: `Some(g)` an interior sub-goal
+    /// of the current phase, `None` the phase's own target (the default after
+    /// a reset and after a phase change). An environment whose reward has a
+    /// shaping term measures its progress toward this goal, so a sub-task's
+    /// dense reward points at the sub-task's goal, not past it at the phase
+    /// target (the pusher and the arm; docs/DECISIONS.md "Shaping toward the
+    /// pursued goal"). The trainer calls it before every sub-task. Default:
+    /// ignored.
+    fn pursue(&mut self, goal: Option<&[f32]>) {
+        let _ = goal;
+    }
     /// Restart the horizon's step count without touching the state, so that a
     /// non-episodic method (Ecological RL) can keep acting past the horizon
     /// without a reset. Returns `false` (and does nothing) when the

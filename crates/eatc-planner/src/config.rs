@@ -21,6 +21,15 @@ pub struct PlannerConfig {
     /// `init_log_std`). Default false: with the few midpoints of one episode
     /// per update, a learned std drifts to its upper clamp.
     pub learn_log_std: bool,
+    /// Scale the std by the segment: a midpoint of (a, b) is drawn with std
+    /// `exp(log_std) · ‖b̂ − â‖`, the segment's length in the normalised goal
+    /// box, so the noise of a sub-goal is a fraction of the segment it
+    /// splits at every layer and on every map. With `false` the std is
+    /// `exp(log_std)` box units whatever the segment. Default true: with the
+    /// absolute std of −1.5 (11 cm on the pusher's 1 m map) the training
+    /// tree's deeper sub-goals of 5–10 cm segments scattered around the
+    /// path (docs/DECISIONS.md "Planner exploration").
+    pub relative_std: bool,
     /// Lower clamp of the log-std. Default −4.
     pub min_log_std: f32,
     /// Upper clamp of the log-std. Default 0.
@@ -89,6 +98,7 @@ impl Default for PlannerConfig {
             cost_lr: 1e-3,
             init_log_std: -1.5,
             learn_log_std: false,
+            relative_std: true,
             min_log_std: -4.0,
             max_log_std: 0.0,
             baseline_decay: 0.9,

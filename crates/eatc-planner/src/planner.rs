@@ -187,6 +187,22 @@ impl PathPlanner {
         v.iter().sum::<f32>() / v.len() as f32
     }
 
+    /// The length of segment (a, b) in the normalised goal box when the std
+    /// is relative to it ([`crate::PlannerConfig::relative_std`]), else 1;
+    /// at least 1e-3 so that a degenerate segment keeps a finite density.
+    fn std_scale(&self, a: &[f32], b: &[f32]) -> f32 {
+        if !self.cfg.relative_std {
+            return 1.0;
+        }
+        let sq: f32 = (0..self.gd())
+            .map(|i| {
+                let d = self.norm(i, b[i]) - self.norm(i, a[i]);
+                d * d
+            })
+            .sum();
+        sq.sqrt().max(1e-3)
+    }
+
     /// Whether the learned cost model is in use (enough data seen).
     pub fn cost_model_active(&self) -> bool {
         self.book.cost_updates >= self.cfg.cost_warmup_steps.max(1) as u64
@@ -262,13 +278,20 @@ impl PathPlanner {
         x.clear();
         let mut mid = Vec::with_capacity(n * gd);
         let mut sample = Vec::with_capacity(n * gd);
+        // per row: 1 / std_scale and its log, so that the density is that of
+        // std exp(log_std) · std_scale
+        let mut inv_scale = Vec::with_capacity(n * gd);
+        let mut log_scale = Vec::with_capacity(n * gd);
         for m in mids {
             self.features(&m.a, &m.b, &m.ctx, &mut x);
+            let s = self.std_scale(&m.a, &m.b);
             for i in 0..gd {
                 mid.push(pre_squash(
                     0.5 * (self.norm(i, m.a[i]) + self.norm(i, m.b[i])),
                 ));
                 sample.push(self.norm(i, m.sample[i]));
+                inv_scale.push(1.0 / s);
+                log_scale.push(s.ln());
             }
         }
         let mut loss_v = 0.0;
@@ -296,10 +319,14 @@ impl PathPlanner {
             let nls = g.neg(ls);
             let inv = g.exp(nls);
             let z = g.mul(d, inv);
+            let rel = g.constant(&inv_scale, n, gd);
+            let z = g.mul(z, rel);
             let z = g.clamp(z, -3.0, 3.0);
             let z2 = g.square(z);
             let t = g.mul_scalar(z2, -0.5);
             let t = g.sub(t, ls);
+            let lsc = g.constant(&log_scale, n, gd);
+            let t = g.sub(t, lsc);
             let logp = g.sum_per_row(t);
             let a = g.constant(&adv, n, 1);
             let w = g.mul(a, logp);
@@ -386,9 +413,10 @@ impl Planner for PathPlanner {
     ) {
         let mean = self.normalised_mean(a, b, ctx);
         let ls = self.clamped_log_std();
+        let scale = self.std_scale(a, b);
         for (i, m) in mean.into_iter().enumerate() {
             let z = match mode {
-                ActMode::Explore => rng.sample::<f32, _>(StandardNormal) * ls[i].exp(),
+                ActMode::Explore => rng.sample::<f32, _>(StandardNormal) * ls[i].exp() * scale,
                 ActMode::Deterministic => 0.0,
             };
             // a sub-goal is a goal: it stays in the goal space
@@ -563,6 +591,53 @@ mod tests {
             after < 0.5 * before,
             "cost {before} -> {after} (mean {det:?})"
         );
+    }
+
+    /// Standard deviation (per coordinate, in goal units) of exploring
+    /// proposals for segment (a, b), over 4000 draws.
+    fn spread(p: &mut PathPlanner, rng: &mut Rng, a: [f32; 2], b: [f32; 2]) -> f32 {
+        let n = 4000;
+        let (mut s1, mut s2) = (0.0f64, 0.0f64);
+        let mut det = [0.0; 2];
+        p.propose(&a, &b, &[0.0], ActMode::Deterministic, rng, &mut det);
+        for _ in 0..n {
+            let mut g = [0.0; 2];
+            p.propose(&a, &b, &[0.0], ActMode::Explore, rng, &mut g);
+            let d = (g[0] - det[0]) as f64;
+            s1 += d;
+            s2 += d * d;
+        }
+        let m = s1 / n as f64;
+        (s2 / n as f64 - m * m).sqrt() as f32
+    }
+
+    /// With `relative_std` a midpoint's noise is a fraction of its segment's
+    /// length (a sub-goal of a 5 cm segment is not scattered 11 cm away);
+    /// without it every segment gets the same noise.
+    #[test]
+    fn relative_noise_scales_with_the_segment() {
+        let (long, short) = (([0.1, 0.5], [0.9, 0.5]), ([0.45, 0.5], [0.55, 0.5]));
+        let (mut p, mut rng) = planner_with(PlannerConfig::default(), 3);
+        let (l, s) = (
+            spread(&mut p, &mut rng, long.0, long.1),
+            spread(&mut p, &mut rng, short.0, short.1),
+        );
+        // segment lengths 0.8 and 0.1 of the unit square: 1.6 and 0.2 box units
+        let sigma = (-1.5f32).exp();
+        assert!((l / (sigma * 1.6 * 0.5) - 1.0).abs() < 0.1, "long: {l}");
+        assert!((s / (sigma * 0.2 * 0.5) - 1.0).abs() < 0.1, "short: {s}");
+        let (mut p, mut rng) = planner_with(
+            PlannerConfig {
+                relative_std: false,
+                ..Default::default()
+            },
+            3,
+        );
+        let (l, s) = (
+            spread(&mut p, &mut rng, long.0, long.1),
+            spread(&mut p, &mut rng, short.0, short.1),
+        );
+        assert!((l / s - 1.0).abs() < 0.1, "absolute: {l} vs {s}");
     }
 
     /// Mean distance of the deterministic proposal from the midpoint after

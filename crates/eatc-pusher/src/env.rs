@@ -43,6 +43,9 @@ pub(crate) struct Episode {
     pub phase: usize,
     pub steps: usize,
     pub prev_dist: f32,
+    /// The interior sub-goal the agent pursues (`GoalEnv::pursue`), `None`
+    /// for the phase's own target; cleared at reset and at a phase change.
+    pub pursued: Option<[f32; 2]>,
     pub kin: Kin,
     pub servo: [f32; N_JOINTS],
     pub start_ee: [f32; 2],
@@ -168,6 +171,7 @@ impl PusherEnv {
             phase: 0,
             steps: 0,
             prev_dist: 0.0,
+            pursued: None,
             kin: Kin::default(),
             servo: START_JOINTS,
             start_ee: [0.0; 2],
@@ -251,10 +255,15 @@ impl PusherEnv {
         self.stats
     }
 
-    /// The shaping distance of `phase` ([`crate::push::phase_distance`]).
+    /// The shaping distance of `phase`: toward the pursued sub-goal
+    /// ([`crate::push::subgoal_distance`]) or the phase's target
+    /// ([`crate::push::phase_distance`]).
     fn phase_distance(&self, phase: usize) -> f32 {
         let k = &self.ep.kin;
-        crate::push::phase_distance(phase, k.ee, k.object, self.ep.task.goal)
+        match self.ep.pursued {
+            Some(g) => crate::push::subgoal_distance(phase, k.ee, k.object, g),
+            None => crate::push::phase_distance(phase, k.ee, k.object, self.ep.task.goal),
+        }
     }
 
     /// Whether the end effector is within the goal tolerance of the object and
@@ -292,6 +301,7 @@ impl PusherEnv {
         self.ep.steps = 0;
         self.ep.kin = self.world.kin(&START_JOINTS, &[0.0; N_JOINTS]);
         self.ep.start_ee = self.ep.kin.ee;
+        self.ep.pursued = None;
         self.ep.prev_dist = self.phase_distance(0);
     }
 
@@ -391,6 +401,7 @@ impl PusherEnv {
         };
         let tol = self.config.goal_tolerance;
         if !already_done {
+            let phase = self.ep.phase;
             if self.ep.phase == 0 && self.on_pushing_side() {
                 self.ep.phase = 1;
             }
@@ -398,6 +409,10 @@ impl PusherEnv {
             if dist(self.ep.kin.object, self.ep.task.goal) <= tol {
                 self.ep.phase = 2;
                 reward += GOAL_REWARD;
+            }
+            if self.ep.phase != phase {
+                // a sub-goal of the finished phase is moot
+                self.ep.pursued = None;
             }
         }
         self.ep.prev_dist = self.phase_distance(self.ep.phase.min(1));
@@ -464,6 +479,15 @@ impl eatc_core::Env for PusherEnv {
 impl GoalEnv for PusherEnv {
     fn phases(&self) -> usize {
         2
+    }
+
+    /// The exploration term measures progress toward `goal`, an interior
+    /// sub-goal (end effector in phase 0, object in phase 1), or toward the
+    /// phase's target with `None`. The potential is re-based here, so the
+    /// switch itself pays nothing.
+    fn pursue(&mut self, goal: Option<&[f32]>) {
+        self.ep.pursued = goal.map(|g| [g[0], g[1]]);
+        self.ep.prev_dist = self.phase_distance(self.ep.phase.min(1));
     }
 
     /// The environment pays [`GOAL_REWARD`] on the solving step; the trainer

@@ -103,6 +103,19 @@ pub fn phase_distance(phase: usize, ee: [f32; 2], object: [f32; 2], goal: [f32; 
     }
 }
 
+/// The shaping distance toward an interior sub-goal `g` of `phase` (the
+/// trainer's pursued goal, `GoalEnv::pursue`): phase 0 (g an end-effector
+/// point) the path from the end effector to g around the object
+/// ([`around_disc`]); phase 1 (g an object position) [`phase_distance`] with g
+/// in place of the goal: the object's distance to g plus the end effector's
+/// distance to the pre-push point for g.
+pub fn subgoal_distance(phase: usize, ee: [f32; 2], object: [f32; 2], g: [f32; 2]) -> f32 {
+    match phase {
+        0 => around_disc(ee, g, object, CONTACT_RADIUS),
+        _ => phase_distance(1, ee, object, g),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -87,6 +87,7 @@ impl PusherEnv {
         self.ep.phase = 0;
         self.ep.kin = self.world.kin(&START_JOINTS, &[0.0; N_JOINTS]);
         self.ep.start_ee = self.ep.kin.ee;
+        self.ep.pursued = None;
         self.ep.prev_dist =
             crate::push::phase_distance(0, self.ep.kin.ee, self.ep.kin.object, task.goal);
         self.stats.accepted += 1;

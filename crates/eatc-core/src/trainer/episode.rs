@@ -31,7 +31,7 @@ struct LayerCosts {
     /// cost when the layer was given up or cut, 0 when the task was solved
     /// before reaching it.
     unexecuted: f32,
-    /// Environment return of the layer's last attempt.
+    /// Environment return of the layer, retried tries included.
     ret: f32,
 }
 
@@ -258,176 +258,200 @@ where
         let mut replans = 0;
         let mut layer_steps = 0usize;
         let phases = trees.len();
-        loop {
-            // restore E_0 and s0 (Alg. 5 line 5)
-            self.env.restore_state(e0);
-            self.env.observe(&mut obs);
-            let budget = subtask_budget(&self.env, k);
-            let mut acc: Vec<Vec<Option<f32>>> = vec![vec![None; 1 << k]; phases];
-            let mut pending_eg: Option<f32> = None;
-            let mut eg_return = 0.0f64;
-            let mut ret = 0.0f32;
-            let mut solved = false;
-            let mut failed_at = None;
-            trees[0].point(0).clone_into(&mut prev);
-            for idx in 0..seq.len() {
-                if self.env.phase() > seq[idx].phase {
-                    continue; // phase finished early: its remaining sub-goals are moot
-                }
-                if self.env.phase() < seq[idx].phase {
-                    break; // cannot happen: a phase target is reached only by advancing
-                }
-                self.env.achieved_goal(&mut achieved);
-                if uses_eg {
-                    if let Some(r) = pending_eg.take() {
-                        self.generator.reward(r, false);
-                    }
-                    self.env.perturbation_obs(&mut s_e[..pdim]);
-                    s_e[pdim..pdim + gd].copy_from_slice(&prev);
-                    s_e[pdim + gd..pdim + 2 * gd].copy_from_slice(&seq[idx].goal);
-                    s_e[pdim + 2 * gd..].copy_from_slice(&achieved);
-                    self.generator
-                        .propose(&s_e, ActMode::Explore, &mut self.state.rng, &mut b);
-                    self.state.counters.proposals += 1;
-                    // the sub-goals still ahead in this layer must stay reachable
-                    protected.clear();
-                    for it in &seq[idx..] {
-                        protected.extend_from_slice(&it.goal);
-                    }
-                    match self.env.perturb_protecting(&b, &protected) {
-                        Perturbation::Accepted => {}
-                        Perturbation::RevertedInfeasible => self.state.counters.infeasible += 1,
-                        Perturbation::RevertedProtected => self.state.counters.protected += 1,
-                    }
-                }
-                let item = seq[idx].clone();
-                // when this sub-task's phase advances with the task going on
-                // (its key step reached, or passed while pursuing an interior
-                // sub-goal) the transition bootstraps into the goal pursued
-                // next: the next phase's first sub-goal
-                let next_goal = seq[idx + 1..]
-                    .iter()
-                    .find(|next| next.phase > item.phase)
-                    .map(|next| next.goal.as_slice());
-                let storage = self.cfg.storage();
-                let r = self.run_subtask(&super::Subtask {
-                    goal: &item.goal,
-                    target: item.target,
-                    next_goal,
-                    budget,
-                    layer: k,
-                    learn: Some(storage),
-                });
-                layer_steps += r.steps;
-                ret += r.reward;
-                let cost = if r.reached {
-                    r.steps as f32
-                } else {
-                    budget as f32 * (1.0 + self.cfg.failure_penalty)
-                };
-                let slot = &mut acc[item.phase][item.seg];
-                *slot = Some(slot.unwrap_or(0.0) + cost);
-                self.push_segment(SegmentRecord {
-                    start: achieved.clone(),
-                    end: item.goal.clone(),
-                    ctx: ctx.to_vec(),
-                    cost,
-                    success: r.reached,
-                    layer: k,
-                });
-                self.state.counters.subtasks += 1;
-                if r.reached {
-                    self.state.counters.subtasks_reached += 1;
-                }
-                let r_e = self.cfg.generator_reward.of(r.reached, r.steps, budget);
-                eg_return += r_e as f64;
-                pending_eg = Some(r_e);
-                prev.copy_from_slice(&item.goal);
-                if r.solved {
-                    solved = true;
-                    break;
-                }
-                if r.env_ended {
-                    break;
-                }
-                if !r.reached {
-                    failed_at = Some(idx);
-                    break;
-                }
+        // restore E_0 and s0 (Alg. 5 line 5)
+        self.env.restore_state(e0);
+        self.env.observe(&mut obs);
+        let budget = subtask_budget(&self.env, k);
+        let mut acc: Vec<Vec<Option<f32>>> = vec![vec![None; 1 << k]; phases];
+        let mut pending_eg: Option<f32> = None;
+        let mut eg_return = 0.0f64;
+        let mut ret = 0.0f32;
+        let mut solved = false;
+        trees[0].point(0).clone_into(&mut prev);
+        // REACH retries a failed sub-task from the state it started in, in the
+        // environment the generator made for it: the items up to this index
+        // are pieces of a retried sub-task and get no new proposal
+        let mut retrying_through: Option<usize> = None;
+        let mut idx = 0;
+        while idx < seq.len() {
+            if self.env.phase() > seq[idx].phase {
+                idx += 1;
+                continue; // phase finished early: its remaining sub-goals are moot
             }
-            if uses_eg {
+            if self.env.phase() < seq[idx].phase {
+                break; // cannot happen: a phase target is reached only by advancing
+            }
+            self.env.achieved_goal(&mut achieved);
+            let retry = retrying_through.is_some_and(|j| idx <= j);
+            if uses_eg && !retry {
                 if let Some(r) = pending_eg.take() {
-                    self.generator.reward(r, true);
+                    self.generator.reward(r, false);
                 }
-                self.state.counters.eg_return_sum += eg_return;
-                self.state.counters.eg_episodes += 1;
-            }
-            // REACH: re-plan a failed sub-task with a temporary midpoint, restart the layer
-            if let Some(idx) = failed_at {
-                if replans < max_replans {
-                    replans += 1;
-                    self.state.counters.replans += 1;
-                    self.env.achieved_goal(&mut achieved);
-                    let mut g = vec![0.0; gd];
-                    let goal = seq[idx].goal.clone();
-                    self.planner.propose(
-                        &achieved,
-                        &goal,
-                        ctx,
-                        ActMode::Explore,
-                        &mut self.state.rng,
-                        &mut g,
-                    );
-                    if g.iter().any(|v| !v.is_finite()) {
-                        crate::midpoint(&achieved, &goal, &mut g);
-                    }
-                    self.env.project_subgoal(&mut g);
-                    let temp = Item {
-                        phase: seq[idx].phase,
-                        seg: seq[idx].seg,
-                        goal: g,
-                        target: false,
-                    };
-                    seq.insert(idx, temp);
-                    continue;
+                self.env.perturbation_obs(&mut s_e[..pdim]);
+                s_e[pdim..pdim + gd].copy_from_slice(&prev);
+                s_e[pdim + gd..pdim + 2 * gd].copy_from_slice(&seq[idx].goal);
+                s_e[pdim + 2 * gd..].copy_from_slice(&achieved);
+                self.generator
+                    .propose(&s_e, ActMode::Explore, &mut self.state.rng, &mut b);
+                self.state.counters.proposals += 1;
+                // the sub-goals still ahead in this layer must stay reachable
+                protected.clear();
+                for it in &seq[idx..] {
+                    protected.extend_from_slice(&it.goal);
+                }
+                match self.env.perturb_protecting(&b, &protected) {
+                    Perturbation::Accepted => {}
+                    Perturbation::RevertedInfeasible => self.state.counters.infeasible += 1,
+                    Perturbation::RevertedProtected => self.state.counters.protected += 1,
                 }
             }
-            self.state.counters.layers += 1;
-            if solved {
-                self.state.counters.layers_solved += 1;
-            }
-            // learn after each layer (Alg. 5 line 11)
-            let updates = (layer_steps as f32 * self.cfg.updates_per_step).round() as usize;
-            let mut stats = self.agent.train(updates, &mut self.state.rng)?;
-            if let Some(t) = self.teacher.as_mut() {
-                for (k, v) in t.train(&mut self.state.rng)?.0 {
-                    stats.set(&format!("teacher/{k}"), v);
-                }
-            }
-            if !stats.0.is_empty() {
-                self.state.counters.agent_stats = stats;
-            }
-            if uses_eg {
-                let stats = self.generator.train(&mut self.state.rng)?;
-                if !stats.0.is_empty() {
-                    self.state.counters.eg_stats = stats;
-                }
-            }
-            self.state.last_theta[k] = self.env.params_snapshot();
-            let unexecuted = if solved {
-                0.0
+            // where REACH restarts if this sub-task fails (Alg. 5 line 27:
+            // s0 is the state the last reached sub-goal left the agent in)
+            let may_retry = max_replans > replans;
+            let s_start = may_retry.then(|| self.env.save_state());
+            let item = seq[idx].clone();
+            // when this sub-task's phase advances with the task going on
+            // (its key step reached, or passed while pursuing an interior
+            // sub-goal) the transition bootstraps into the goal pursued
+            // next: the next phase's first sub-goal
+            let next_goal = seq[idx + 1..]
+                .iter()
+                .find(|next| next.phase > item.phase)
+                .map(|next| next.goal.as_slice());
+            let storage = self.cfg.storage();
+            let r = self.run_subtask(&super::Subtask {
+                goal: &item.goal,
+                target: item.target,
+                next_goal,
+                budget,
+                layer: k,
+                learn: Some(storage),
+            });
+            layer_steps += r.steps;
+            ret += r.reward;
+            let cost = if r.reached {
+                r.steps as f32
             } else {
                 budget as f32 * (1.0 + self.cfg.failure_penalty)
             };
-            return Ok((
-                solved,
-                LayerCosts {
-                    costs: acc,
-                    unexecuted,
-                    ret,
-                },
-            ));
+            self.push_segment(SegmentRecord {
+                start: achieved.clone(),
+                end: item.goal.clone(),
+                ctx: ctx.to_vec(),
+                cost,
+                success: r.reached,
+                layer: k,
+            });
+            self.state.counters.subtasks += 1;
+            if r.reached {
+                self.state.counters.subtasks_reached += 1;
+            }
+            if !retry {
+                let r_e = self.cfg.generator_reward.of(r.reached, r.steps, budget);
+                eg_return += r_e as f64;
+                pending_eg = Some(r_e);
+            }
+            let reach = !r.reached && !r.solved && !r.env_ended;
+            if let (true, Some(s_start)) = (reach, s_start) {
+                // REACH: a temporary midpoint between where the sub-task
+                // started and its goal; the failed try is not charged to the
+                // segment, which costs the pieces that complete it
+                replans += 1;
+                self.state.counters.replans += 1;
+                self.env.restore_state(&s_start);
+                let mut g = vec![0.0; gd];
+                self.planner.propose(
+                    &achieved,
+                    &item.goal,
+                    ctx,
+                    ActMode::Explore,
+                    &mut self.state.rng,
+                    &mut g,
+                );
+                if g.iter().any(|v| !v.is_finite()) {
+                    crate::midpoint(&achieved, &item.goal, &mut g);
+                }
+                self.env.project_subgoal(&mut g);
+                seq.insert(
+                    idx,
+                    Item {
+                        phase: item.phase,
+                        seg: item.seg,
+                        goal: g,
+                        target: false,
+                    },
+                );
+                retrying_through = Some(retrying_through.map_or(idx, |j| j.max(idx)) + 1);
+                continue;
+            }
+            let slot = &mut acc[item.phase][item.seg];
+            *slot = Some(slot.unwrap_or(0.0) + cost);
+            prev.copy_from_slice(&item.goal);
+            if r.solved {
+                solved = true;
+                break;
+            }
+            // an interior sub-goal REACH gave up on is skipped, as in the test
+            // protocol: the layer goes on from where the agent is, so its
+            // later sub-tasks and phases are still trained; a phase target
+            // cannot be skipped (the environment still waits for the key step)
+            if r.env_ended || (!r.reached && item.target) {
+                break;
+            }
+            idx += 1;
+            if !r.reached {
+                // with the rest of its segment: the temporary sub-goals
+                // inserted for it, up to the segment's phase target if it has one
+                while seq
+                    .get(idx)
+                    .is_some_and(|it| it.phase == item.phase && it.seg == item.seg && !it.target)
+                {
+                    idx += 1;
+                }
+            }
         }
+        if uses_eg {
+            if let Some(r) = pending_eg.take() {
+                self.generator.reward(r, true);
+            }
+            self.state.counters.eg_return_sum += eg_return;
+            self.state.counters.eg_episodes += 1;
+        }
+        self.state.counters.layers += 1;
+        if solved {
+            self.state.counters.layers_solved += 1;
+        }
+        // learn after each layer (Alg. 5 line 11)
+        let updates = (layer_steps as f32 * self.cfg.updates_per_step).round() as usize;
+        let mut stats = self.agent.train(updates, &mut self.state.rng)?;
+        if let Some(t) = self.teacher.as_mut() {
+            for (k, v) in t.train(&mut self.state.rng)?.0 {
+                stats.set(&format!("teacher/{k}"), v);
+            }
+        }
+        if !stats.0.is_empty() {
+            self.state.counters.agent_stats = stats;
+        }
+        if uses_eg {
+            let stats = self.generator.train(&mut self.state.rng)?;
+            if !stats.0.is_empty() {
+                self.state.counters.eg_stats = stats;
+            }
+        }
+        self.state.last_theta[k] = self.env.params_snapshot();
+        let unexecuted = if solved {
+            0.0
+        } else {
+            budget as f32 * (1.0 + self.cfg.failure_penalty)
+        };
+        Ok((
+            solved,
+            LayerCosts {
+                costs: acc,
+                unexecuted,
+                ret,
+            },
+        ))
     }
 
     /// The tree of `tree`'s endpoints whose every midpoint bisects its

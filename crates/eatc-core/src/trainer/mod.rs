@@ -14,9 +14,9 @@
 //! 2. **bottom-up** (Alg. 5) for k = K..0: restore E_0 and s0; for every
 //!    sub-task (g_{t−1}, g_t) of layer k (all phases in order) the generator
 //!    perturbs the environment (infeasible proposals are reverted and counted),
-//!    the agent acts for up to the sub-task budget; REACH re-plans a failed
-//!    sub-task with a temporary midpoint and restarts the layer (bounded by
-//!    `max_replans`); after the layer the agent and the generator train;
+//!    the agent acts for up to the sub-task budget; REACH retries a failed
+//!    sub-task from the state it started in, with a temporary midpoint
+//!    (bounded by `max_replans`); after the layer the agent and the generator train;
 //! 3. the midpoints are charged their child segments' costs (measured where
 //!    executed, the planner's cost model elsewhere) for the next top-down pass.
 

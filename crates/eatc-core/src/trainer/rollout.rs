@@ -157,6 +157,8 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
         ach_log.extend_from_slice(&achieved);
         ok_log.push(env.subgoal_reached(&achieved, &achieved));
     }
+    // the environment's shaping measures progress toward this sub-task's goal
+    env.pursue((!task.target).then_some(goal));
     agent_input(&obs, goal, &achieved, &mut input);
     let start_phase = env.phase();
     let mut reward_sum = 0.0;

@@ -182,9 +182,10 @@ fn reach_is_bounded_and_records_failures() {
     assert_eq!(c.replans, 2);
     assert_eq!(c.layers, 2);
     assert_eq!(c.layers_solved, 0);
-    // each attempt ends in exactly one failed segment: 3 attempts of layer 1
-    // (a temporary sub-goal next to the start may be "reached" on the way) and
-    // the single attempt of layer 0
+    // layer 1: its midpoint and the two temporary sub-goals REACH put before
+    // it fail, the segment is skipped, then its target fails and ends the
+    // layer (a temporary sub-goal next to the start may be "reached"); layer
+    // 0: its single sub-task
     let failures = |k| {
         tr.state()
             .segments
@@ -192,7 +193,7 @@ fn reach_is_bounded_and_records_failures() {
             .filter(|s| s.layer == k && !s.success)
             .count()
     };
-    assert_eq!((failures(1), failures(0)), (3, 1));
+    assert_eq!((failures(1), failures(0)), (4, 1));
     let budget = subtask_budget(&tr.env, 1) as f32;
     let s = tr
         .state()
@@ -204,6 +205,155 @@ fn reach_is_bounded_and_records_failures() {
         s.cost,
         budget * 2.0,
         "failure costs the budget plus a budget of penalty"
+    );
+}
+
+/// Moves greedily toward the first sub-goal it is ever given and stands still
+/// for every other: it completes a layer's first sub-task and fails the rest.
+#[derive(Default)]
+struct FirstGoalOnly {
+    first: Option<Vec<f32>>,
+}
+impl Agent for FirstGoalOnly {
+    fn act(&mut self, input: &[f32], _: ActMode, _: &mut Rng, a: &mut [f32]) {
+        // input = observation (8) ⊕ sub-goal (2) ⊕ (sub-goal − achieved) (2)
+        let goal = input[8..10].to_vec();
+        let first = self.first.get_or_insert_with(|| goal.clone());
+        if *first == goal {
+            let d = &input[10..12];
+            let n = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-6);
+            a[0] = d[0] / n;
+            a[1] = d[1] / n;
+        } else {
+            a.fill(0.0);
+        }
+    }
+    fn observe(&mut self, _: &Transition<'_>) {}
+    fn train(&mut self, _: usize, _: &mut Rng) -> Result<Stats, TrainError> {
+        Ok(Stats::default())
+    }
+}
+
+#[test]
+fn reach_retries_a_failed_sub_task_from_where_it_started_in_the_same_environment() {
+    let cfg = TrainerConfig {
+        components: Components::EATC,
+        depth: 1,
+        max_replans: 2,
+        episodes_per_task: 1,
+        layers: LayerSchedule::One,
+        ..Default::default()
+    };
+    // a seed whose single layer is the bottom one (two sub-tasks) and whose
+    // first sub-goal is not behind the obstacle
+    let mut tr = (0..256)
+        .map(|seed| {
+            let mut tr = Trainer::new(
+                PointEnv::new(1),
+                FirstGoalOnly::default(),
+                MidpointPlanner::default(),
+                CountingGenerator::default(),
+                cfg.clone(),
+                seed,
+            );
+            tr.train_task().unwrap();
+            tr
+        })
+        .find(|tr| {
+            let segs = &tr.state().segments;
+            segs.iter().all(|s| s.layer == 1) && segs[0].success
+        })
+        .expect("some seed draws layer 1 with a reachable first sub-goal");
+    let segs: Vec<_> = tr.state().segments.iter().cloned().collect();
+    assert_eq!(tr.take_counters().replans, 2);
+    // the second sub-task (the target) fails, then its two temporary
+    // midpoints, then the target once more: every try starts where the first
+    // sub-goal left the agent, none from the layer's start
+    assert_eq!(segs.len(), 5, "{segs:?}");
+    for s in &segs[1..] {
+        assert!(!s.success);
+        assert!(
+            crate::euclidean(&s.start, &segs[0].start) > 0.1,
+            "a retry restarted the layer: {s:?}"
+        );
+        assert!(crate::euclidean(&s.start, &segs[1].start) < 1e-6, "{s:?}");
+    }
+    // the generator perturbs each of the two sub-tasks once; retries run in
+    // the environment it made for the failed one
+    assert_eq!(tr.generator.proposals, 2);
+}
+
+/// Stands still for the first sub-goal it is ever given and moves greedily
+/// toward every other: it can never complete a layer's first sub-task.
+#[derive(Default)]
+struct AllButFirstGoal {
+    first: Option<Vec<f32>>,
+}
+impl Agent for AllButFirstGoal {
+    fn act(&mut self, input: &[f32], _: ActMode, _: &mut Rng, a: &mut [f32]) {
+        let goal = input[8..10].to_vec();
+        if *self.first.get_or_insert_with(|| goal.clone()) == goal {
+            a.fill(0.0);
+        } else {
+            let d = &input[10..12];
+            let n = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-6);
+            a[0] = d[0] / n;
+            a[1] = d[1] / n;
+        }
+    }
+    fn observe(&mut self, _: &Transition<'_>) {}
+    fn train(&mut self, _: usize, _: &mut Rng) -> Result<Stats, TrainError> {
+        Ok(Stats::default())
+    }
+}
+
+#[test]
+fn an_interior_sub_goal_reach_gives_up_on_is_skipped_and_the_layer_goes_on() {
+    let cfg = TrainerConfig {
+        components: NO_EG,
+        depth: 1,
+        max_replans: 2,
+        episodes_per_task: 1,
+        layers: LayerSchedule::One,
+        ..Default::default()
+    };
+    // a seed whose single layer is the bottom one (interior midpoint, then
+    // target) and whose target is not behind the obstacle from where the
+    // agent stops
+    let mut tr = (0..256)
+        .map(|seed| {
+            let mut tr = Trainer::new(
+                PointEnv::new(1),
+                AllButFirstGoal::default(),
+                MidpointPlanner::default(),
+                CountingGenerator::default(),
+                cfg.clone(),
+                seed,
+            );
+            tr.train_task().unwrap();
+            tr
+        })
+        .find(|tr| {
+            let segs = &tr.state().segments;
+            segs.iter().all(|s| s.layer == 1) && segs.back().is_some_and(|s| s.success)
+        })
+        .expect("some seed draws layer 1 and goes on to a reachable target");
+    let segs: Vec<_> = tr.state().segments.iter().cloned().collect();
+    let first = segs[0].end.clone();
+    let c = tr.take_counters();
+    assert_eq!(c.replans, 2, "both retries spent on the first sub-goal");
+    let given_up = segs.iter().filter(|s| s.end == first && !s.success).count();
+    assert_eq!(
+        given_up, 3,
+        "the first sub-goal failed three times: {segs:?}"
+    );
+    // first, temporary 1, first, temporary 2, first, then the target
+    assert_eq!(segs.len(), 6, "{segs:?}");
+    assert_ne!(segs[5].end, first);
+    assert_eq!(
+        (c.layers, c.layers_solved),
+        (1, 1),
+        "after giving up on the interior sub-goal the agent went on and solved the task"
     );
 }
 
@@ -359,6 +509,8 @@ struct TwoPhaseLine {
     phase: usize,
     t: usize,
     space: crate::Space,
+    /// Every `GoalEnv::pursue` call, in order.
+    pursued: Vec<Option<Vec<f32>>>,
 }
 
 impl TwoPhaseLine {
@@ -386,6 +538,7 @@ impl TwoPhaseLine {
             phase: 0,
             t: 0,
             space: crate::Space::uniform_box(1, -1.0, 1.0),
+            pursued: Vec::new(),
         }
     }
 }
@@ -439,6 +592,9 @@ impl crate::GoalEnv for TwoPhaseLine {
     fn context(&self, _: &mut [f32]) {}
     fn success_reward(&self) -> f32 {
         150.0
+    }
+    fn pursue(&mut self, goal: Option<&[f32]>) {
+        self.pursued.push(goal.map(<[f32]>::to_vec));
     }
 }
 
@@ -595,6 +751,20 @@ fn a_key_step_bootstraps_into_the_next_goal_and_the_final_success_is_paid_once()
     assert!(*terminated);
     // env pays 150 for success; the layer-0 sub-goal reward (150) is not added
     assert!((r - 150.0 * scale).abs() < 1e-6, "paid once: {r}");
+}
+
+#[test]
+fn every_sub_task_tells_the_environment_which_goal_the_agent_pursues() {
+    // depth 1 on the two-phase line: per phase an interior midpoint, then the
+    // phase target; the greedy agent reaches each in turn (layer 1, then 0)
+    let mut tr = line_trainer(NO_EG, 1, 0);
+    tr.train_task().unwrap();
+    let p = &tr.env.pursued;
+    assert_eq!(
+        p,
+        &[Some(vec![6.5]), None, Some(vec![5.0]), None, None, None],
+        "layer 1: midpoint 6.5, target 8, midpoint 5, target 2; layer 0: the two targets"
+    );
 }
 
 /// Proposes every midpoint 1.5 beyond the segment's end: on the two-phase
