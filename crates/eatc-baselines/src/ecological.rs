@@ -218,6 +218,7 @@ where
                         budget: chunk,
                         layer: 0,
                         learn: Some(self.trainer.storage()),
+                        pursue: false,
                     },
                     &mut |_| {},
                 );

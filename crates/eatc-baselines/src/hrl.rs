@@ -334,6 +334,9 @@ where
                     budget: k,
                     layer: cfg.subgoal_reward_layer,
                     learn,
+                    // the environment's shaping stays on the phase target,
+                    // the reward the baseline's low level is specified with
+                    pursue: false,
                 },
                 &mut |t: &Transition<'_>| last_terminated = t.terminated,
             );

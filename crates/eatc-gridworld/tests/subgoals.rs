@@ -97,6 +97,7 @@ fn run_with(
                 hindsight,
                 ..Storage::default()
             }),
+            pursue: true,
         },
         &mut |_| {},
     );

@@ -183,6 +183,11 @@ pub struct TrainerConfig {
     /// Which layers a training episode runs. Default `all`.
     #[serde(default)]
     pub layers: LayerSchedule,
+    /// Tell the environment each sub-task's goal ([`crate::GoalEnv::pursue`])
+    /// so that its shaping measures progress toward the sub-goal; `false`
+    /// keeps the shaping on the phase's target for every sub-task. Default
+    /// true (docs/DECISIONS.md "Shaping toward the pursued goal").
+    pub subgoal_shaping: bool,
 }
 
 impl Default for TrainerConfig {
@@ -205,6 +210,7 @@ impl Default for TrainerConfig {
             hindsight: 0,
             test_tree: TestTree::Planner,
             layers: LayerSchedule::All,
+            subgoal_shaping: true,
         }
     }
 }

@@ -326,6 +326,7 @@ where
                 budget,
                 layer: k,
                 learn: Some(storage),
+                pursue: self.cfg.subgoal_shaping,
             });
             layer_steps += r.steps;
             ret += r.reward;

@@ -293,6 +293,7 @@ where
                     budget: b,
                     layer: depth,
                     learn: None,
+                    pursue: self.cfg.subgoal_shaping,
                 },
                 &mut |_| {},
                 &mut |env, ret| {

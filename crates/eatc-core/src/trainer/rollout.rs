@@ -70,6 +70,11 @@ pub struct Subtask<'a> {
     /// `Some`: explore and store transitions this way; `None`: deterministic
     /// actions, nothing stored (evaluation).
     pub learn: Option<Storage>,
+    /// Tell the environment that `goal` is what the agent pursues
+    /// ([`crate::GoalEnv::pursue`]), so that its shaping measures progress
+    /// toward an interior sub-goal; with `false` (or for a phase target) the
+    /// environment is told to pursue its phase's target.
+    pub pursue: bool,
 }
 
 /// Result of one sub-task.
@@ -158,7 +163,7 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
         ok_log.push(env.subgoal_reached(&achieved, &achieved));
     }
     // the environment's shaping measures progress toward this sub-task's goal
-    env.pursue((!task.target).then_some(goal));
+    env.pursue((task.pursue && !task.target).then_some(goal));
     agent_input(&obs, goal, &achieved, &mut input);
     let start_phase = env.phase();
     let mut reward_sum = 0.0;
@@ -361,6 +366,7 @@ pub fn flat_episode<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             budget,
             layer: 0,
             learn,
+            pursue: false,
         };
         let r = run_subtask(env, agent, rng, &task, sink);
         out.ret += r.reward;

@@ -764,7 +764,11 @@ fn every_sub_task_tells_the_environment_which_goal_the_agent_pursues() {
         p,
         &[Some(vec![6.5]), None, Some(vec![5.0]), None, None, None],
         "layer 1: midpoint 6.5, target 8, midpoint 5, target 2; layer 0: the two targets"
-    );
+    ); // with the shaping kept on the phase targets nothing is pursued
+    let mut tr = line_trainer(NO_EG, 1, 0);
+    tr.cfg.subgoal_shaping = false;
+    tr.train_task().unwrap();
+    assert!(tr.env.pursued.iter().all(Option::is_none));
 }
 
 /// Proposes every midpoint 1.5 beyond the segment's end: on the two-phase
