@@ -208,18 +208,20 @@ fn reach_is_bounded_and_records_failures() {
     );
 }
 
-/// Moves greedily toward the first sub-goal it is ever given and stands still
-/// for every other: it completes a layer's first sub-task and fails the rest.
+/// Moves greedily toward the first sub-goal it is ever given and stands
+/// still for every other (`first_only`), or the reverse: it completes only a
+/// layer's first sub-task, or every sub-task but the first.
 #[derive(Default)]
-struct FirstGoalOnly {
+struct Selective {
+    first_only: bool,
     first: Option<Vec<f32>>,
 }
-impl Agent for FirstGoalOnly {
+impl Agent for Selective {
     fn act(&mut self, input: &[f32], _: ActMode, _: &mut Rng, a: &mut [f32]) {
         // input = observation (8) ⊕ sub-goal (2) ⊕ (sub-goal − achieved) (2)
         let goal = input[8..10].to_vec();
-        let first = self.first.get_or_insert_with(|| goal.clone());
-        if *first == goal {
+        let is_first = *self.first.get_or_insert_with(|| goal.clone()) == goal;
+        if is_first == self.first_only {
             let d = &input[10..12];
             let n = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-6);
             a[0] = d[0] / n;
@@ -234,23 +236,31 @@ impl Agent for FirstGoalOnly {
     }
 }
 
-#[test]
-fn reach_retries_a_failed_sub_task_from_where_it_started_in_the_same_environment() {
+/// One training task of a depth-1, one-layer-per-episode trainer with a
+/// [`Selective`] agent, for the first seed whose episode ran the bottom
+/// layer and satisfies `pick` (the PointEnv's obstacle may block a path).
+fn selective_task(
+    components: Components,
+    first_only: bool,
+    pick: impl Fn(&std::collections::VecDeque<crate::SegmentRecord>) -> bool,
+) -> Trainer<PointEnv, Selective, MidpointPlanner, CountingGenerator> {
     let cfg = TrainerConfig {
-        components: Components::EATC,
+        components,
         depth: 1,
         max_replans: 2,
         episodes_per_task: 1,
         layers: LayerSchedule::One,
         ..Default::default()
     };
-    // a seed whose single layer is the bottom one (two sub-tasks) and whose
-    // first sub-goal is not behind the obstacle
-    let mut tr = (0..256)
+    (0..256)
         .map(|seed| {
+            let agent = Selective {
+                first_only,
+                first: None,
+            };
             let mut tr = Trainer::new(
                 PointEnv::new(1),
-                FirstGoalOnly::default(),
+                agent,
                 MidpointPlanner::default(),
                 CountingGenerator::default(),
                 cfg.clone(),
@@ -261,9 +271,15 @@ fn reach_retries_a_failed_sub_task_from_where_it_started_in_the_same_environment
         })
         .find(|tr| {
             let segs = &tr.state().segments;
-            segs.iter().all(|s| s.layer == 1) && segs[0].success
+            segs.iter().all(|s| s.layer == 1) && pick(segs)
         })
-        .expect("some seed draws layer 1 with a reachable first sub-goal");
+        .expect("some seed draws layer 1 with the wanted course")
+}
+
+#[test]
+fn reach_retries_a_failed_sub_task_from_where_it_started_in_the_same_environment() {
+    // the first sub-goal (the midpoint) is reached, the second (the target) is not
+    let mut tr = selective_task(Components::EATC, true, |segs| segs[0].success);
     let segs: Vec<_> = tr.state().segments.iter().cloned().collect();
     assert_eq!(tr.take_counters().replans, 2);
     // the second sub-task (the target) fails, then its two temporary
@@ -283,61 +299,11 @@ fn reach_retries_a_failed_sub_task_from_where_it_started_in_the_same_environment
     assert_eq!(tr.generator.proposals, 2);
 }
 
-/// Stands still for the first sub-goal it is ever given and moves greedily
-/// toward every other: it can never complete a layer's first sub-task.
-#[derive(Default)]
-struct AllButFirstGoal {
-    first: Option<Vec<f32>>,
-}
-impl Agent for AllButFirstGoal {
-    fn act(&mut self, input: &[f32], _: ActMode, _: &mut Rng, a: &mut [f32]) {
-        let goal = input[8..10].to_vec();
-        if *self.first.get_or_insert_with(|| goal.clone()) == goal {
-            a.fill(0.0);
-        } else {
-            let d = &input[10..12];
-            let n = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-6);
-            a[0] = d[0] / n;
-            a[1] = d[1] / n;
-        }
-    }
-    fn observe(&mut self, _: &Transition<'_>) {}
-    fn train(&mut self, _: usize, _: &mut Rng) -> Result<Stats, TrainError> {
-        Ok(Stats::default())
-    }
-}
-
 #[test]
 fn an_interior_sub_goal_reach_gives_up_on_is_skipped_and_the_layer_goes_on() {
-    let cfg = TrainerConfig {
-        components: NO_EG,
-        depth: 1,
-        max_replans: 2,
-        episodes_per_task: 1,
-        layers: LayerSchedule::One,
-        ..Default::default()
-    };
-    // a seed whose single layer is the bottom one (interior midpoint, then
-    // target) and whose target is not behind the obstacle from where the
-    // agent stops
-    let mut tr = (0..256)
-        .map(|seed| {
-            let mut tr = Trainer::new(
-                PointEnv::new(1),
-                AllButFirstGoal::default(),
-                MidpointPlanner::default(),
-                CountingGenerator::default(),
-                cfg.clone(),
-                seed,
-            );
-            tr.train_task().unwrap();
-            tr
-        })
-        .find(|tr| {
-            let segs = &tr.state().segments;
-            segs.iter().all(|s| s.layer == 1) && segs.back().is_some_and(|s| s.success)
-        })
-        .expect("some seed draws layer 1 and goes on to a reachable target");
+    // the first sub-goal (the midpoint) is never reached; the target is, from
+    // where the agent stopped
+    let mut tr = selective_task(NO_EG, false, |segs| segs.back().is_some_and(|s| s.success));
     let segs: Vec<_> = tr.state().segments.iter().cloned().collect();
     let first = segs[0].end.clone();
     let c = tr.take_counters();
