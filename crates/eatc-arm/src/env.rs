@@ -30,7 +30,8 @@ use std::collections::HashMap;
 ///
 /// Reward per step: the goal-distance shaping
 /// `goal_shaping_scale · (d_{t−1} − d_t) / goal_shaping_unit` (d = end effector
-/// → goal, or → the pursued sub-goal, [`GoalEnv::pursue`]), the optional speed term (`exploration_scale`, default off), plus
+/// → goal, or → the pursued sub-goal, [`GoalEnv::pursue`]), the optional speed
+/// term (`exploration_scale`, default off), plus
 /// `success_reward` once on the step that reaches the goal or
 /// `collision_reward` on the step that collides (both terminate the episode;
 /// [`GoalEnv::collided`] reports the collision).

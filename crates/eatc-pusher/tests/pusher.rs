@@ -4,7 +4,7 @@
 use eatc_core::conformance::{check_env, check_perturbable, check_restore, CheckConfig};
 use eatc_core::{
     rng_from_seed, Env, EnvParams, GoalEnv, Overlay, Perturbable, Perturbation, Render, Restore,
-    Rng, Shape, Split, TaskRef,
+    Shape, Split, TaskRef,
 };
 use eatc_pusher::feasibility::OccupancyGrid;
 use eatc_pusher::geometry::{point_box_distance, table3, wall_clearance, HALF_MAP};
@@ -492,7 +492,7 @@ fn goal_space_context_and_phase_endpoints() {
 fn a_pursued_sub_goal_redirects_the_exploration_term() {
     // moving the base away from the pre-push point but toward a pursued
     // end-effector sub-goal behind the robot pays with the sub-goal and costs
-    // without it; a phase change drops the sub-goal
+    // without it, or once the environment is told to pursue its target again
     let mut env = PusherEnv::new(PusherConfig {
         n_obstacles: 0,
         exploration_scale: 1.0,
@@ -501,43 +501,30 @@ fn a_pursued_sub_goal_redirects_the_exploration_term() {
     .unwrap();
     let mut rng = rng_from_seed(0);
     let mut obs = vec![0.0; env.spec().observation.flat_dim()];
-    let run = |env: &mut PusherEnv, rng: &mut Rng, obs: &mut [f32], pursue: bool| {
-        env.reset(task(1, 0), rng, obs);
+    // 10 steps away from the pre-push point after `pursue(env, sub-goal)`
+    let mut run = |pursue: &dyn Fn(&mut PusherEnv, [f32; 2])| {
+        env.reset(task(1, 0), &mut rng, &mut obs);
         let s = env.robot_state();
         let p = pre_push_point(s.object, env.goal());
         let away = [s.ee[0] - p[0], s.ee[1] - p[1]];
         let n = (away[0] * away[0] + away[1] * away[1]).sqrt();
         let u = [away[0] / n, away[1] / n];
-        if pursue {
-            let g = [s.ee[0] + 0.1 * u[0], s.ee[1] + 0.1 * u[1]];
-            env.pursue(Some(&g));
-        }
+        pursue(&mut env, [s.ee[0] + 0.1 * u[0], s.ee[1] + 0.1 * u[1]]);
         let act = [u[0], u[1], 0.0, 0.0, 0.0, 0.0];
         (0..10)
-            .map(|_| env.step(&act, rng, obs).reward)
+            .map(|_| env.step(&act, &mut rng, &mut obs).reward)
             .sum::<f32>()
     };
-    let with = run(&mut env, &mut rng, &mut obs, true);
-    let without = run(&mut env, &mut rng, &mut obs, false);
+    let with = run(&|env, g| env.pursue(Some(&g)));
+    let without = run(&|_, _| {});
+    let again = run(&|env, g| {
+        env.pursue(Some(&g));
+        env.pursue(None);
+    });
     assert!(
         with > 0.3 && without < -0.3,
         "with {with}, without {without}"
     );
-    // back to the phase target: the same move costs again
-    let mut obs2 = obs.clone();
-    let again = {
-        env.reset(task(1, 0), &mut rng, &mut obs2);
-        env.pursue(Some(&[0.0, 0.0]));
-        env.pursue(None);
-        let s = env.robot_state();
-        let p = pre_push_point(s.object, env.goal());
-        let d = [s.ee[0] - p[0], s.ee[1] - p[1]];
-        let n = (d[0] * d[0] + d[1] * d[1]).sqrt();
-        let act = [d[0] / n, d[1] / n, 0.0, 0.0, 0.0, 0.0];
-        (0..10)
-            .map(|_| env.step(&act, &mut rng, &mut obs2).reward)
-            .sum::<f32>()
-    };
     assert!((again - without).abs() < 1e-4, "{again} vs {without}");
 }
 
