@@ -7,6 +7,52 @@
 use crate::RlError;
 use serde::{Deserialize, Serialize};
 
+/// Serde for an `f32` that may be infinite: finite values are numbers,
+/// ±∞ and NaN the strings `"inf"`, `"-inf"` and `"nan"`. JSON has no
+/// infinity (`serde_json` writes it as `null`, which no `f32` reads back),
+/// so without this a setting such as `critic_huber_delta = inf` made the
+/// checkpoint of its run unreadable. Both forms are read: TOML's native
+/// `inf` and the strings.
+pub(crate) mod extended_float {
+    use serde::{de, Deserialize, Deserializer, Serializer};
+
+    /// Write `v`: a number when finite, else its name.
+    pub fn serialize<S: Serializer>(v: &f32, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f32(*v)
+        } else if v.is_nan() {
+            s.serialize_str("nan")
+        } else if *v > 0.0 {
+            s.serialize_str("inf")
+        } else {
+            s.serialize_str("-inf")
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Repr {
+        Number(f32),
+        Text(String),
+    }
+
+    /// Read a number or one of `inf`, `+inf`, `-inf`, `infinity`, `nan`
+    /// (any case).
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
+        match Repr::deserialize(d)? {
+            Repr::Number(v) => Ok(v),
+            Repr::Text(t) => match t.to_ascii_lowercase().as_str() {
+                "inf" | "+inf" | "infinity" | "+infinity" => Ok(f32::INFINITY),
+                "-inf" | "-infinity" => Ok(f32::NEG_INFINITY),
+                "nan" => Ok(f32::NAN),
+                _ => Err(de::Error::custom(format!(
+                    "`{t}` is not a number (a number, or \"inf\")"
+                ))),
+            },
+        }
+    }
+}
+
 fn check(
     ok: bool,
     field: &'static str,
@@ -272,7 +318,10 @@ pub struct DiscreteSacConfig {
     /// than an error of δ does (DQN's loss). `inf` gives Christodoulou's
     /// `½ mean (Q − y)²`. Default `1.0`: with the squared loss and the
     /// paper's terminal sub-goal reward of 150, the critics diverged in 3 of
-    /// 8 gridworld runs of 150k steps (`docs/DECISIONS.md`).
+    /// 8 gridworld runs of 150k steps (`docs/DECISIONS.md`). Written as
+    /// the string `"inf"` where the format has no infinity (JSON, the
+    /// checkpoint's `meta.json`); read from a number or that string.
+    #[serde(with = "extended_float")]
     pub critic_huber_delta: f32,
     /// Bound B on the critics' soft targets: `y` is clamped to `[−B, B]`.
     /// A return of rewards bounded by `r` cannot exceed `r / (1 − γ)`, so a
@@ -531,6 +580,31 @@ mod tests {
         let e = bad.validate().unwrap_err().to_string();
         assert!(e.contains("gamma") && e.contains("1.5"), "{e}");
         assert!(serde_json::from_str::<SacConfig>(r#"{"lrr": 1}"#).is_err());
+    }
+
+    #[test]
+    fn an_infinite_huber_threshold_survives_json_and_toml() {
+        let inf = DiscreteSacConfig {
+            critic_huber_delta: f32::INFINITY,
+            ..DiscreteSacConfig::default()
+        };
+        let json = serde_json::to_string(&inf).unwrap();
+        assert!(json.contains(r#""critic_huber_delta":"inf""#), "{json}");
+        assert_eq!(
+            serde_json::from_str::<DiscreteSacConfig>(&json).unwrap(),
+            inf
+        );
+        let text = toml::to_string(&inf).unwrap();
+        assert_eq!(toml::from_str::<DiscreteSacConfig>(&text).unwrap(), inf);
+        let native: DiscreteSacConfig = toml::from_str("critic_huber_delta = inf").unwrap();
+        assert_eq!(native.critic_huber_delta, f32::INFINITY);
+        let finite: DiscreteSacConfig =
+            serde_json::from_str(r#"{"critic_huber_delta": 2.5}"#).unwrap();
+        assert_eq!(finite.critic_huber_delta, 2.5);
+        let e = serde_json::from_str::<DiscreteSacConfig>(r#"{"critic_huber_delta": "big"}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("big"), "{e}");
     }
 
     #[test]

@@ -267,6 +267,27 @@ fn discrete_sac_resume_is_exact() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A setting JSON cannot hold as a number (the squared loss, δ = ∞) still
+/// gives a checkpoint that loads with the same config; `serde_json` alone
+/// writes ∞ as `null`, which no `f32` reads back.
+#[test]
+fn a_squared_loss_discrete_sac_checkpoint_loads_with_its_config() {
+    let cfg = DiscreteSacConfig {
+        hidden: vec![8],
+        batch_size: 4,
+        buffer_capacity: 64,
+        critic_huber_delta: f32::INFINITY,
+        ..DiscreteSacConfig::default()
+    };
+    let mut rng = eatc_core::rng_from_seed(1);
+    let sac = DiscreteSac::new(cfg.clone(), 3, 3, 1, &mut rng).unwrap();
+    let dir = tmp_dir("dsac-inf");
+    sac.save(&dir, &rng, ReplaySave::Include).unwrap();
+    let (back, _) = DiscreteSac::load(&dir).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(back.config(), &cfg);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn a2c_resume_is_exact() {
     let run = |a2c: &mut A2c, rng: &mut Rng, n: usize| {

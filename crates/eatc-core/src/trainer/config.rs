@@ -247,9 +247,9 @@ impl TrainerConfig {
                 self.updates_per_step
             ));
         }
-        if self.failure_penalty.is_nan() || self.failure_penalty < 0.0 {
+        if !(self.failure_penalty.is_finite() && self.failure_penalty >= 0.0) {
             return Err(format!(
-                "trainer.failure_penalty = {} (>= 0)",
+                "trainer.failure_penalty = {} (finite, >= 0)",
                 self.failure_penalty
             ));
         }
