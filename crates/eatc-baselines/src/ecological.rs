@@ -95,6 +95,9 @@ struct State {
     rng: Rng,
     env_steps: u64,
     episodes: u64,
+    /// Lives started: each samples a training task.
+    #[serde(default)]
+    tasks: u64,
     counters: Counters,
     /// The environment's state when the last call stopped mid-life (the
     /// simulator is not serialisable otherwise, so a resumed run restarts the
@@ -145,6 +148,7 @@ where
                 rng: eatc_core::rng_from_seed(seed ^ 0xec01_0000_0000_0001),
                 env_steps: 0,
                 episodes: 0,
+                tasks: 0,
                 counters: Counters::default(),
                 life: None,
             },
@@ -169,7 +173,7 @@ where
     E: Perturbable + Restore,
     A: Agent + Persist,
 {
-    crate::progress::strategy_progress!();
+    crate::progress::strategy_progress!(tasks = tasks);
 
     /// One horizon of a life: start a life (reset into a random training task)
     /// if none is running, then act for up to one horizon with random changes
@@ -183,6 +187,7 @@ where
                 let i = self.state.rng.random_range(0..suite.len(Split::Train));
                 let task = suite.task(Split::Train, i);
                 self.env.reset(task, &mut self.state.rng, &mut obs);
+                self.state.tasks += 1;
                 Life { task, horizons: 0 }
             }
         };
@@ -390,6 +395,7 @@ mod tests {
         let cuts = eco.agent.seen.iter().filter(|(_, tr)| *tr).count() as u64;
         assert!(cuts >= 3 * horizon / 25, "{cuts}");
         let c = eco.take_counters();
+        assert_eq!(c.tasks_seen, 1, "three horizons of one life: one task");
         // one random change after every chunk that did not reach the target
         assert!(c.proposals >= 3 * (horizon / 25 - 1), "{}", c.proposals);
         assert_eq!(eco.agent.updates as u64, 3 * horizon);

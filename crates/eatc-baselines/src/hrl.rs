@@ -410,7 +410,7 @@ where
     H: Agent + Persist,
     A: Agent + Persist,
 {
-    crate::progress::strategy_progress!();
+    crate::progress::strategy_progress!(tasks = tasks);
 
     /// A training task sampled uniformly, then `trainer.episodes_per_task`
     /// episodes on it, each followed by the updates of both levels.
@@ -790,6 +790,8 @@ mod tests {
         assert_eq!(h.high.book.updates, highs);
         assert_eq!(h.low.book.train_calls, 4);
         let c = h.take_counters();
+        assert_eq!(c.tasks_seen, h.state.tasks);
+        assert!(c.tasks_seen > 0);
         assert_eq!(c.subtasks, highs as u64);
         assert_eq!(c.layers, 4);
         assert_eq!(c.layers_solved, solved);

@@ -640,7 +640,8 @@ where
     E: Perturbable + Restore + EnvParams,
     A: Agent + Persist,
 {
-    crate::progress::strategy_progress!();
+    // every training episode samples a task
+    crate::progress::strategy_progress!(tasks = episodes);
 
     /// One POET iteration: reproduce (every `n_mutation` iterations), train
     /// every pair for `episodes_per_iteration` episodes, transfer (every

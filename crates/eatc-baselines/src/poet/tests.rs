@@ -371,6 +371,11 @@ fn a_whole_run_fills_the_population_respects_max_active_and_evaluates() {
         );
         assert_eq!(c.subtasks_reached, c.layers_solved);
         assert_eq!(
+            c.tasks_seen,
+            p.episodes(),
+            "a task per episode, counted from the start"
+        );
+        assert_eq!(
             c.agent_stats.get("poet/population"),
             Some(p.pairs().len() as f64)
         );
