@@ -574,7 +574,7 @@ mod tests {
             e.contains("line 3") && e.contains("unknown field `episodes`, expected one of `depth`"),
             "{e}"
         );
-        assert!(e.contains("`subgoal_shaping`, or `method`"), "{e}");
+        assert!(e.contains("`subgoal_reward`, or `method`"), "{e}");
         let e = err("[trainer]\ncomponents = { planner = false }\n");
         assert!(e.contains("unknown field `components`"), "{e}");
         let e = err("[trainer]\ndepth = \"deep\"\n");

@@ -69,6 +69,41 @@ impl GeneratorReward {
     }
 }
 
+/// What reaching a sub-goal pays the agent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SubgoalReward {
+    /// The paper's: a layer-k sub-goal pays [`crate::GoalEnv::subgoal_reward`]`(k)`
+    /// = 150/2^k, so each layer's sub-goals add up to one task's reward.
+    /// Default.
+    #[default]
+    Halving,
+    /// Every sub-goal pays the layer-0 reward (150), whatever its layer: the
+    /// agent's input does not say the layer, and with halving the same
+    /// (state, goal) pair is worth 150 as a phase target and 37.5 as a
+    /// layer-2 sub-goal (docs/DECISIONS.md "Sub-goal reward").
+    Constant,
+}
+
+impl SubgoalReward {
+    /// The config spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            SubgoalReward::Halving => "halving",
+            SubgoalReward::Constant => "constant",
+        }
+    }
+
+    /// The layer whose [`crate::GoalEnv::subgoal_reward`] a sub-goal of
+    /// layer `k` pays.
+    pub fn paid_layer(self, k: usize) -> usize {
+        match self {
+            SubgoalReward::Halving => k,
+            SubgoalReward::Constant => 0,
+        }
+    }
+}
+
 /// Where the test protocol's sub-goal tree comes from (training always
 /// samples the planner).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -188,6 +223,10 @@ pub struct TrainerConfig {
     /// keeps the shaping on the phase's target for every sub-task. Default
     /// true (docs/DECISIONS.md "Shaping toward the pursued goal").
     pub subgoal_shaping: bool,
+    /// What a reached sub-goal pays. Default `halving` (the paper's
+    /// 150/2^k).
+    #[serde(default)]
+    pub subgoal_reward: SubgoalReward,
 }
 
 impl Default for TrainerConfig {
@@ -211,6 +250,7 @@ impl Default for TrainerConfig {
             test_tree: TestTree::Planner,
             layers: LayerSchedule::All,
             subgoal_shaping: true,
+            subgoal_reward: SubgoalReward::Halving,
         }
     }
 }
@@ -230,6 +270,7 @@ impl TrainerConfig {
         super::Storage {
             reward_scale: self.reward_scale,
             hindsight: self.hindsight,
+            subgoal_reward: self.subgoal_reward,
         }
     }
 

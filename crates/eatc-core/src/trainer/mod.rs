@@ -29,7 +29,9 @@ mod teacher;
 #[cfg(test)]
 mod tests;
 
-pub use config::{Components, GeneratorReward, LayerSchedule, TestTree, TrainerConfig};
+pub use config::{
+    Components, GeneratorReward, LayerSchedule, SubgoalReward, TestTree, TrainerConfig,
+};
 pub use eval::{eval_rng, evaluate_with, EvalEpisode, EvalReport, SplitReport, TestStep};
 pub use rollout::{
     flat_episode, run_subtask, run_subtask_observed, Storage, Subtask, SubtaskResult,

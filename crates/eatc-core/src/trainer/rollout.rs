@@ -5,7 +5,8 @@
 //! Reward rules (docs/DECISIONS.md, "Rewards the agent learns from"):
 //! - reaching an interior sub-goal ([`GoalEnv::subgoal_reached`]) or a phase
 //!   target (the environment advances its phase) pays the layer's sub-goal
-//!   reward [`GoalEnv::subgoal_reward`] on top of the environment's reward;
+//!   reward [`GoalEnv::subgoal_reward`] (of layer 0 for every layer with
+//!   [`super::SubgoalReward::Constant`]) on top of the environment's reward;
 //! - on the step that solves the task the environment already pays its
 //!   success reward ([`GoalEnv::success_reward`]), so the trainer adds only
 //!   what the sub-goal reward exceeds it by: the final success is paid once;
@@ -36,6 +37,9 @@ pub struct Storage {
     /// achieved later in the same sub-task. 0 = off. See
     /// [`super::TrainerConfig::hindsight`].
     pub hindsight: usize,
+    /// Which layer's sub-goal reward a reached sub-goal pays. See
+    /// [`super::TrainerConfig::subgoal_reward`].
+    pub subgoal_reward: super::SubgoalReward,
 }
 
 impl Default for Storage {
@@ -43,6 +47,7 @@ impl Default for Storage {
         Storage {
             reward_scale: 1.0,
             hindsight: 0,
+            subgoal_reward: super::SubgoalReward::Halving,
         }
     }
 }
@@ -65,7 +70,8 @@ pub struct Subtask<'a> {
     pub next_goal: Option<&'a [f32]>,
     /// Step budget.
     pub budget: usize,
-    /// Tree layer k (sets the sub-goal reward 150/2^k).
+    /// Tree layer k (sets the sub-goal reward: 150/2^k, or 150 with
+    /// [`super::SubgoalReward::Constant`]).
     pub layer: usize,
     /// `Some`: explore and store transitions this way; `None`: deterministic
     /// actions, nothing stored (evaluation).
@@ -189,10 +195,11 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
         reward_sum += out.reward;
         on_step(&*env, reward_sum);
         if let Some(store) = task.learn {
+            let paid = env.subgoal_reward(store.subgoal_reward.paid_layer(task.layer));
             let bonus = match (reached_goal, out.success) {
                 (false, _) => 0.0,
-                (true, false) => env.subgoal_reward(task.layer),
-                (true, true) => (env.subgoal_reward(task.layer) - env.success_reward()).max(0.0),
+                (true, false) => paid,
+                (true, true) => (paid - env.success_reward()).max(0.0),
             };
             // a phase that advances with the task still going on (a reached
             // key step, or one passed on the way to an interior sub-goal)
@@ -306,7 +313,7 @@ fn relabel<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             let reached =
                 log.accepts[t + 1] && env.goal_distance(a1, g) <= env.spec().goal_tolerance;
             let bonus = if reached {
-                env.subgoal_reward(layer)
+                env.subgoal_reward(store.subgoal_reward.paid_layer(layer))
             } else {
                 0.0
             };

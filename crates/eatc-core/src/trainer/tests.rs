@@ -829,6 +829,52 @@ fn hindsight_relabels_store_extra_transitions_with_achieved_goals() {
 }
 
 #[test]
+fn a_constant_sub_goal_reward_pays_every_layer_what_a_phase_target_pays() {
+    // depth 1 on the two-phase line: every interior sub-goal is a layer-1
+    // one; with halving it pays 150/2, with `constant` 150 (scaled), and
+    // hindsight relabels follow the same rule as the sub-task they come from
+    let interior_rewards = |rule: SubgoalReward, hindsight: usize| {
+        let mut tr = line_trainer(Components::EATC, 1, 0);
+        tr.cfg.subgoal_reward = rule;
+        tr.cfg.hindsight = hindsight;
+        tr.train_task().unwrap();
+        let scale = tr.cfg.reward_scale;
+        let mut paid: Vec<f32> = tr
+            .agent
+            .seen
+            .iter()
+            .filter(|(o, r, _, t)| *t && *r > 0.0 && o[1] != 8.0 && o[1] != 2.0)
+            .map(|(_, r, _, _)| r / scale)
+            .collect();
+        paid.dedup_by(|a, b| (*a - *b).abs() < 1e-3);
+        paid
+    };
+    let near = |r: &f32, x: f32| (r - x).abs() < 1e-3;
+    for hindsight in [0, 2] {
+        // layer 1's sub-goals pay 75; relabels of the layer-0 pass pay 150
+        let halving = interior_rewards(SubgoalReward::Halving, hindsight);
+        assert!(halving.iter().any(|r| near(r, 75.0)), "{halving:?}");
+        assert!(
+            halving
+                .iter()
+                .all(|r| near(r, 75.0) || (hindsight > 0 && near(r, 150.0))),
+            "{halving:?}"
+        );
+        let constant = interior_rewards(SubgoalReward::Constant, hindsight);
+        assert!(
+            !constant.is_empty() && constant.iter().all(|r| near(r, 150.0)),
+            "{constant:?}"
+        );
+    }
+    let cfg: TrainerConfig = serde_json::from_str(r#"{"subgoal_reward": "constant"}"#).unwrap();
+    assert_eq!(cfg.subgoal_reward, SubgoalReward::Constant);
+    assert_eq!(
+        TrainerConfig::default().subgoal_reward,
+        SubgoalReward::Halving
+    );
+}
+
+#[test]
 fn a_bisecting_test_tree_asks_the_planner_nothing() {
     let mut tr = trainer(Components::EATC, 2);
     tr.evaluate(2).unwrap();
