@@ -21,8 +21,8 @@
 
 use eatc_core::trainer::{
     agent_input, evaluate_with, load_json, load_part, run_subtask, save_json, save_part,
-    subtask_budget, Counters, EvalEpisode, EvalReport, Storage, Strategy, Subtask, TaskReport,
-    TrainerConfig,
+    subtask_budget, Counters, EvalEpisode, EvalReport, Storage, Strategy, SubgoalReward, Subtask,
+    TaskReport, TrainerConfig,
 };
 use eatc_core::{
     ActMode, Agent, EnvSpec, GoalEnv, Persist, PersistError, Perturbable, Restore, Rng, Split,
@@ -70,6 +70,8 @@ pub struct HrlConfig {
     /// the low level receives for reaching a sub-goal. Default 3: the bottom
     /// layer of EAT-C's default tree (depth 3), whose sub-tasks are about as
     /// long as c. A sub-goal that is the phase target is rewarded like it too.
+    /// This setting alone decides the low level's sub-goal reward
+    /// (`trainer.subgoal_reward` does not apply to it).
     pub subgoal_reward_layer: usize,
     /// Gradient updates of the high level per high-level transition collected.
     /// Default 1.0 (HIRO trains the high level once per c low-level steps),
@@ -432,7 +434,11 @@ where
                 &mut self.low,
                 &mut self.state.rng,
                 &self.cfg,
-                Some(self.trainer.storage()),
+                // the low level's sub-goal reward is `subgoal_reward_layer`'s
+                Some(Storage {
+                    subgoal_reward: SubgoalReward::Halving,
+                    ..self.trainer.storage()
+                }),
             );
             solved = log.success;
             self.state.env_steps += log.steps as u64;

@@ -181,6 +181,9 @@ pub trait GoalEnv: Env {
         self.goal_distance(achieved, goal) <= self.spec().goal_tolerance
     }
     /// Reward for reaching a sub-goal of layer `layer` (paper: 150 / 2^k).
+    /// The trainer asks for layer 0 at every layer unless
+    /// `trainer.subgoal_reward` is `halving`
+    /// ([`crate::trainer::SubgoalReward`]).
     fn subgoal_reward(&self, layer: usize) -> f32 {
         150.0 / (1u64 << layer.min(62)) as f32
     }

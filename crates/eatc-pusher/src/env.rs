@@ -6,8 +6,8 @@
 //! goal (`terminated = success = true`). The key step (phase 0 → 1) is the end
 //! effector within ε of the object *on its pushing side* (`crate::push`); it
 //! gives no environment reward: it is phase 0's target, and the trainer pays
-//! 150/2^k for every reached sub-goal and phase target through
-//! [`GoalEnv::subgoal_reward`] (kept at its default 150/2^k).
+//! the sub-goal reward for every reached sub-goal and phase target through
+//! [`GoalEnv::subgoal_reward`] (kept at its default 150/2^k for layer k).
 //!
 //! Exploration term: potential-based shaping on the current phase's distance d
 //! ([`crate::push::phase_distance`]: end effector → pre-push point around the

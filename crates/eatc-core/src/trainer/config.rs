@@ -69,19 +69,20 @@ impl GeneratorReward {
     }
 }
 
-/// What reaching a sub-goal pays the agent.
+/// What reaching a sub-goal pays the agent (docs/DECISIONS.md "Sub-goal
+/// reward").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SubgoalReward {
     /// The paper's: a layer-k sub-goal pays [`crate::GoalEnv::subgoal_reward`]`(k)`
     /// = 150/2^k, so each layer's sub-goals add up to one task's reward.
-    /// Default.
-    #[default]
     Halving,
-    /// Every sub-goal pays the layer-0 reward (150), whatever its layer: the
-    /// agent's input does not say the layer, and with halving the same
-    /// (state, goal) pair is worth 150 as a phase target and 37.5 as a
-    /// layer-2 sub-goal (docs/DECISIONS.md "Sub-goal reward").
+    /// Every sub-goal pays the layer-0 reward (150), whatever its layer.
+    /// Default: the agent's input does not say the layer, and with halving
+    /// the same (state, goal) pair is worth 150 as a phase target and 37.5
+    /// as a layer-2 sub-goal; on the arm halving cost EAT-C about 20 points
+    /// of test success.
+    #[default]
     Constant,
 }
 
@@ -223,8 +224,8 @@ pub struct TrainerConfig {
     /// keeps the shaping on the phase's target for every sub-task. Default
     /// true (docs/DECISIONS.md "Shaping toward the pursued goal").
     pub subgoal_shaping: bool,
-    /// What a reached sub-goal pays. Default `halving` (the paper's
-    /// 150/2^k).
+    /// What a reached sub-goal pays. Default `constant` (the layer-0
+    /// reward at every layer; `halving` is the paper's 150/2^k).
     #[serde(default)]
     pub subgoal_reward: SubgoalReward,
 }
@@ -250,7 +251,7 @@ impl Default for TrainerConfig {
             test_tree: TestTree::Planner,
             layers: LayerSchedule::All,
             subgoal_shaping: true,
-            subgoal_reward: SubgoalReward::Halving,
+            subgoal_reward: SubgoalReward::Constant,
         }
     }
 }

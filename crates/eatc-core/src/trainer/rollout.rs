@@ -47,7 +47,7 @@ impl Default for Storage {
         Storage {
             reward_scale: 1.0,
             hindsight: 0,
-            subgoal_reward: super::SubgoalReward::Halving,
+            subgoal_reward: super::SubgoalReward::Constant,
         }
     }
 }

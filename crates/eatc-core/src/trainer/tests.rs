@@ -870,7 +870,7 @@ fn a_constant_sub_goal_reward_pays_every_layer_what_a_phase_target_pays() {
     assert_eq!(cfg.subgoal_reward, SubgoalReward::Constant);
     assert_eq!(
         TrainerConfig::default().subgoal_reward,
-        SubgoalReward::Halving
+        SubgoalReward::Constant
     );
 }
 
