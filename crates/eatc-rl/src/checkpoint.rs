@@ -140,12 +140,60 @@ pub(crate) struct Arrays {
     map: HashMap<String, (Vec<usize>, Vec<f32>)>,
 }
 
+/// Parse a safetensors file's bytes (`path` names it in errors).
+fn parse_safetensors<'a>(bytes: &'a [u8], path: &Path) -> Result<SafeTensors<'a>, RlError> {
+    SafeTensors::deserialize(bytes)
+        .map_err(|e| RlError::ckpt(path, format!("not a valid safetensors file: {e}")))
+}
+
+/// The tensor `name` of `st`, which must be F32 with shape `shape`.
+fn f32_tensor<'a>(
+    st: &SafeTensors<'a>,
+    path: &Path,
+    name: &str,
+    shape: &[usize],
+) -> Result<safetensors::tensor::TensorView<'a>, RlError> {
+    let view = st
+        .tensor(name)
+        .map_err(|_| RlError::ckpt(path, format!("missing tensor `{name}`")))?;
+    if view.dtype() != Dtype::F32 {
+        return Err(RlError::ckpt(
+            path,
+            format!("tensor `{name}` has dtype {:?}, expected F32", view.dtype()),
+        ));
+    }
+    if view.shape() != shape {
+        return Err(RlError::ckpt(
+            path,
+            format!(
+                "tensor `{name}` has shape {:?}, expected {shape:?}",
+                view.shape()
+            ),
+        ));
+    }
+    Ok(view)
+}
+
+/// The little-endian f32 values of a tensor's bytes.
+fn f32_values(data: &[u8]) -> impl Iterator<Item = f32> + '_ {
+    data.chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+}
+
+/// The first (in name order) of `names` that `expected` does not hold.
+fn unexpected<'a>(names: impl IntoIterator<Item = &'a str>, expected: &[&str]) -> Option<String> {
+    names
+        .into_iter()
+        .filter(|n| !expected.contains(n))
+        .min()
+        .map(str::to_string)
+}
+
 impl Arrays {
     /// Read and validate a file (all tensors must be F32).
     pub(crate) fn load(path: &Path) -> Result<Self, RlError> {
         let bytes = std::fs::read(path).map_err(|e| RlError::io(path, e))?;
-        let st = SafeTensors::deserialize(&bytes)
-            .map_err(|e| RlError::ckpt(path, format!("not a valid safetensors file: {e}")))?;
+        let st = parse_safetensors(&bytes, path)?;
         let mut map = HashMap::new();
         for (name, view) in st.tensors() {
             if view.dtype() != Dtype::F32 {
@@ -154,11 +202,7 @@ impl Arrays {
                     format!("tensor `{name}` has dtype {:?}, expected F32", view.dtype()),
                 ));
             }
-            let data = view
-                .data()
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect();
+            let data = f32_values(view.data()).collect();
             map.insert(name, (view.shape().to_vec(), data));
         }
         Ok(Arrays {
@@ -184,9 +228,7 @@ impl Arrays {
 
     /// Error if tensors remain that nobody took.
     pub(crate) fn finish(self) -> Result<(), RlError> {
-        let mut left: Vec<_> = self.map.keys().cloned().collect();
-        left.sort();
-        match left.first() {
+        match unexpected(self.map.keys().map(String::as_str), &[]) {
             None => Ok(()),
             Some(name) => Err(RlError::ckpt(
                 &self.path,
@@ -392,16 +434,26 @@ pub(crate) fn load_replay(
             ),
         ));
     }
-    let mut arrays = Arrays::load(path)?;
+    // The file's bytes are decoded straight into the buffer's own storage,
+    // one tensor at a time: at `medium` a replay file holds 200-300 MB, and
+    // a decoded copy of every tensor beside the file and the buffer would
+    // triple the memory a resume needs. Everything is checked before the
+    // buffer is touched.
+    let bytes = std::fs::read(path).map_err(|e| RlError::io(path, e))?;
+    let st = parse_safetensors(&bytes, path)?;
     let widths: Vec<(&'static str, usize)> =
         buf.arrays().iter().map(|(n, w, _)| (*n, *w)).collect();
-    let mut taken = HashMap::new();
-    for (name, w) in widths {
-        taken.insert(name, arrays.take(name, &[cursor.len, w])?);
+    for &(name, w) in &widths {
+        f32_tensor(&st, path, name, &[cursor.len, w])?;
     }
-    arrays.finish()?;
-    buf.restore(cursor.pos, cursor.len, cursor.pushed, |name| {
-        taken.remove(name).unwrap_or_default()
+    let names: Vec<&str> = widths.iter().map(|(n, _)| *n).collect();
+    if let Some(name) = unexpected(st.names(), &names) {
+        return Err(RlError::ckpt(path, format!("unexpected tensor `{name}`")));
+    }
+    buf.restore(cursor.pos, cursor.len, cursor.pushed, |name, out| {
+        if let Ok(view) = st.tensor(name) {
+            out.extend(f32_values(view.data()));
+        }
     });
     Ok(())
 }
@@ -439,6 +491,23 @@ mod tests {
         let mut other = ReplayBuffer::new(5, 3, 1, 1).unwrap();
         let e = load_replay(&path, cur, &mut other).unwrap_err().to_string();
         assert!(e.contains("obs") && e.contains("replay.safetensors"), "{e}");
+        // A missing or an extra tensor is named, and the buffer is left as
+        // it was (everything is checked before it is touched).
+        let mut arrays: Vec<(String, Vec<usize>, &[f32])> = buf
+            .arrays()
+            .into_iter()
+            .map(|(n, w, d)| (n.to_string(), vec![5, w], d))
+            .collect();
+        arrays.push(("extra".into(), vec![1], &[1.0]));
+        save_arrays(&path, &arrays).unwrap();
+        let e = load_replay(&path, cur, &mut back).unwrap_err().to_string();
+        assert!(e.contains("unexpected tensor `extra`"), "{e}");
+        arrays.retain(|(n, _, _)| n != "extra" && n != "goals");
+        save_arrays(&path, &arrays).unwrap();
+        let e = load_replay(&path, cur, &mut back).unwrap_err().to_string();
+        assert!(e.contains("missing tensor `goals`"), "{e}");
+        assert_eq!(back, buf);
+        save_replay(&path, &buf).unwrap();
         // A truncated file is an error, not a panic.
         let bytes = std::fs::read(&path).unwrap();
         std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();

@@ -334,13 +334,15 @@ impl ReplayBuffer {
     }
 
     /// Restore rows and counters saved by [`ReplayBuffer::arrays`] /
-    /// [`ReplayBuffer::cursor`]. The caller has checked the shapes.
+    /// [`ReplayBuffer::cursor`]: `fill(name, array)` appends the saved rows
+    /// of `name` to the emptied `array` (its reservation is kept). The
+    /// caller has checked the shapes.
     pub(crate) fn restore(
         &mut self,
         pos: usize,
         len: usize,
         pushed: u64,
-        mut fill: impl FnMut(&'static str) -> Vec<f32>,
+        mut fill: impl FnMut(&'static str, &mut Vec<f32>),
     ) {
         let (o, a, g) = (self.obs_dim, self.action_dim, self.goal_dim);
         for (array, name, width) in [
@@ -352,11 +354,10 @@ impl ReplayBuffer {
             (&mut self.truncated, "truncated", 1),
             (&mut self.goals, "goals", g),
         ] {
-            let rows = fill(name);
-            assert_eq!(rows.len(), len * width, "ReplayBuffer::restore: {name}");
             // the reservation is kept: clearing does not free it
             array.clear();
-            array.extend_from_slice(&rows);
+            fill(name, array);
+            assert_eq!(array.len(), len * width, "ReplayBuffer::restore: {name}");
         }
         self.pos = pos;
         self.len = len;
