@@ -72,5 +72,5 @@ macro_rules! sac_agent {
     };
 }
 
-sac_agent!(Sac, q_mean);
+sac_agent!(Sac, q_mean, q_max, target_max);
 sac_agent!(DiscreteSac, q_mean, q_max, target_max);

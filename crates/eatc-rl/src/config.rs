@@ -84,6 +84,19 @@ fn check_hidden(hidden: &[usize], field: &'static str) -> Result<(), RlError> {
     )
 }
 
+/// `critic_target_bound`, when set, is finite and positive.
+fn check_target_bound(bound: Option<f32>) -> Result<(), RlError> {
+    match bound {
+        Some(b) => check(
+            b.is_finite() && b > 0.0,
+            "critic_target_bound",
+            b,
+            "must be finite and > 0 (leave it out for no bound)",
+        ),
+        None => Ok(()),
+    }
+}
+
 fn check_common(
     lr: f32,
     gamma: f32,
@@ -181,6 +194,15 @@ pub struct SacConfig {
     pub log_std_min: f32,
     /// Upper clamp of the actor's log σ. Default `2` (SB3).
     pub log_std_max: f32,
+    /// Bound B on the critics' soft targets: `y` is clamped to `[−B, B]`,
+    /// as [`DiscreteSacConfig::critic_target_bound`] does. A target beyond
+    /// the largest return the rewards allow is the critics' own
+    /// extrapolation fed back through the bootstrap; the clamp leaves every
+    /// target within the bound unchanged (with `backup_entropy` the bound
+    /// also caps the entropy bonus while α is large). Default `None` (off):
+    /// the bound depends on the reward scale (the `eatc` binary sets 1.05
+    /// for the arm, whose scaled returns stay below 1.004).
+    pub critic_target_bound: Option<f32>,
     /// Threads of one update: `1` = fully sequential and deterministic; `2`
     /// runs the two critics (and the two actor passes) side by side, on the
     /// calling thread and one helper thread that spins between phases. An
@@ -207,6 +229,7 @@ impl Default for SacConfig {
             backup_entropy: true,
             log_std_min: -20.0,
             log_std_max: 2.0,
+            critic_target_bound: None,
             threads: 1,
         }
     }
@@ -252,6 +275,7 @@ impl SacConfig {
         if let Some(h) = self.target_entropy {
             check(h.is_finite(), "target_entropy", h, "must be finite")?;
         }
+        check_target_bound(self.critic_target_bound)?;
         match self.entropy_coef {
             EntropyCoef::Auto { initial: a } | EntropyCoef::Fixed(a) => check(
                 a.is_finite() && a > 0.0,
@@ -382,14 +406,7 @@ impl DiscreteSacConfig {
             self.critic_huber_delta,
             "must be > 0 (inf = squared loss)",
         )?;
-        if let Some(b) = self.critic_target_bound {
-            check(
-                b.is_finite() && b > 0.0,
-                "critic_target_bound",
-                b,
-                "must be finite and > 0 (leave it out for no bound)",
-            )?;
-        }
+        check_target_bound(self.critic_target_bound)?;
         check(
             self.target_entropy_scale.is_finite(),
             "target_entropy_scale",

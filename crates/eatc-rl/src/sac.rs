@@ -64,6 +64,13 @@ pub struct SacStats {
     pub entropy: f32,
     /// Mean of `Q_1(s, a)` over the batch.
     pub q_mean: f32,
+    /// Largest `|Q_1(s, a)|` over the batch: a critic starting to
+    /// overestimate shows here before it does in the mean.
+    pub q_max: f32,
+    /// Largest soft target `y` of the batch before
+    /// [`SacConfig::critic_target_bound`] clamps it, so that it shows what
+    /// the bound caught.
+    pub target_max: f32,
 }
 
 /// The actor: a ReLU trunk with a mean head and a log-σ head (SB3's layout:
@@ -604,6 +611,10 @@ impl Sac {
             gamma,
             y,
         );
+        let target_max = y.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        if let Some(bound) = self.config.critic_target_bound {
+            y.iter_mut().for_each(|v| *v = v.clamp(-bound, bound));
+        }
         let mut min_q_pi_sum = 0.0f32;
         let inv = -1.0 / b as f32;
         lane0.seed.resize(b, 0.0);
@@ -659,9 +670,11 @@ impl Sac {
                 let mse = g.mse_loss(q, yt);
                 let loss = g.mul_scalar(mse, 0.5);
                 let lv = g.scalar(loss);
-                let q_mean = g.value(q).iter().sum::<f32>() / b as f32;
+                let qv = g.value(q);
+                let q_mean = qv.iter().sum::<f32>() / b as f32;
+                let q_max = qv.iter().fold(0.0f32, |m, q| m.max(q.abs()));
                 if !lv.is_finite() {
-                    return (lv, q_mean, None);
+                    return (lv, (q_mean, q_max), None);
                 }
                 critic.store.zero_grad();
                 g.backward(loss, &mut critic.store);
@@ -669,7 +682,7 @@ impl Sac {
                 if let (None, Some(tau)) = (&bad, polyak) {
                     target.store.polyak_update(&critic.store, tau);
                 }
-                (lv, q_mean, bad)
+                (lv, (q_mean, q_max), bad)
             };
         let (grad_a, a_pi, seed_pi) = (&*grad_a, &*a_pi, &mut *seed_pi);
         seed_pi.resize(b * 2 * ad, 0.0);
@@ -697,7 +710,7 @@ impl Sac {
             g.backward_with_seed(heads, seed, store);
         };
         let main = &mut actor.store;
-        let (((l0, qm0, bad0), ()), ((l1, _, bad1), ())) = join(
+        let (((l0, (q_mean, q_max), bad0), ()), ((l1, _, bad1), ())) = join(
             par,
             || {
                 join(
@@ -741,7 +754,9 @@ impl Sac {
             alpha,
             alpha_loss,
             entropy: -logp_mean,
-            q_mean: qm0,
+            q_mean,
+            q_max,
+            target_max,
         })
     }
 
@@ -852,5 +867,57 @@ mod tests {
                 assert!((a[r * 3 + k] - ak).abs() < 1e-5);
             }
         }
+    }
+
+    /// Mean Q (and the largest target) after `updates` on a state that loops
+    /// onto itself with reward 1 (its true value 1 / (1 − γ) = 100), with
+    /// target bound `bound`.
+    fn q_on_a_self_loop(bound: Option<f32>, updates: usize) -> (f32, f32) {
+        let cfg = SacConfig {
+            hidden: vec![16],
+            batch_size: 8,
+            buffer_capacity: 64,
+            learning_starts: 0,
+            lr: 1e-2,
+            backup_entropy: false,
+            critic_target_bound: bound,
+            ..SacConfig::default()
+        };
+        let mut rng = eatc_core::rng_from_seed(3);
+        let mut sac = Sac::new(cfg, 2, &Space::uniform_box(1, -1.0, 1.0), 0, &mut rng).unwrap();
+        let obs = [1.0f32, 0.5];
+        for k in 0..16 {
+            sac.store(&Transition {
+                obs: &obs,
+                action: &[k as f32 / 8.0 - 1.0],
+                reward: 1.0,
+                next_obs: &obs,
+                terminated: false,
+                truncated: false,
+                goal: &[],
+            });
+        }
+        let mut last = (0.0, 0.0);
+        for _ in 0..updates {
+            let s = sac.update(&mut rng).unwrap();
+            last = (s.q_mean, s.target_max);
+        }
+        last
+    }
+
+    /// The target bound caps what the critics learn and the statistic shows
+    /// the target before the clamp; a bound no target reaches changes
+    /// nothing.
+    #[test]
+    fn the_target_bound_caps_the_critics() {
+        let (free, _) = q_on_a_self_loop(None, 1500);
+        let (bounded, target_max) = q_on_a_self_loop(Some(2.0), 1500);
+        assert!(free > 6.0, "unbounded critic at {free}");
+        assert!(bounded <= 2.5, "bounded critic at {bounded}");
+        assert!(target_max > 2.0, "the clamped target was {target_max}");
+        assert_eq!(
+            q_on_a_self_loop(Some(1e6), 200),
+            q_on_a_self_loop(None, 200)
+        );
     }
 }

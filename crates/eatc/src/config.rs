@@ -294,6 +294,16 @@ pub const PUSHER_EXPLORATION_SCALE: f32 = 8.0;
 /// rewards, 1.014 / (1 − 0.99), rounded up.
 pub const GRID_CRITIC_TARGET_BOUND: f32 = 102.0;
 
+/// The arm agent's bound on its critics' soft targets
+/// (`sac.critic_target_bound`): the largest return of the arm's scaled
+/// rewards ([`RunConfig::arm_return_bound`], 1.0033 with the defaults),
+/// rounded up. Reaching the goal (or a sub-goal) pays 150 and ends the
+/// sub-task, so no return exceeds the reaching step's reward; a critic above
+/// it overestimates. Without the bound two of six planner runs of Table 1
+/// at the medium preset collapsed in their last 150k steps with batch-mean
+/// Q rising to 2–4 (docs/RESULTS.md).
+pub const ARM_CRITIC_TARGET_BOUND: f32 = 1.05;
+
 impl Default for RunConfig {
     fn default() -> Self {
         RunConfig {
@@ -348,6 +358,7 @@ impl RunConfig {
         }
         if env == "arm" {
             c.trainer.hindsight = 4;
+            c.sac.critic_target_bound = Some(ARM_CRITIC_TARGET_BOUND);
         }
         if env == "pusher" {
             c.sac.target_entropy = Some(PUSHER_TARGET_ENTROPY);
@@ -422,6 +433,27 @@ impl RunConfig {
         self.envgen.a2c.hidden = vec![aux_width; 2];
     }
 
+    /// The largest discounted return of the arm's rewards after the
+    /// trainer's `reward_scale` (without the entropy bonus). A success or a
+    /// reached sub-goal pays `max(success_reward, 150)` and ends the
+    /// sub-task. The goal-distance shaping is potential-based: its
+    /// discounted sum from a state at distance d is at most
+    /// `scale · d / unit`, and reaching the goal from there takes at least
+    /// `d / (max_ee_speed · dt)` steps, so the return is largest one step
+    /// from the goal: the terminal reward plus one step of shaping progress.
+    /// The speed-only exploration term (off by default) adds at most
+    /// `0.01 · exploration_scale` a step, bounded by its geometric sum.
+    /// (In the joint-velocity action mode the end effector's speed is not
+    /// capped by `max_ee_speed`, and this is an estimate.)
+    pub fn arm_return_bound(&self) -> f64 {
+        let a = &self.arm;
+        let terminal = a.success_reward.max(150.0);
+        let step =
+            a.goal_shaping_scale.abs() * a.max_ee_speed * a.control_period / a.goal_shaping_unit;
+        let explore = 0.01 * a.exploration_scale.abs() / (1.0 - f64::from(self.sac.gamma));
+        (terminal + step + explore) * f64::from(self.trainer.reward_scale)
+    }
+
     /// Set the thread count of every learner.
     pub fn set_threads(&mut self, threads: usize) {
         self.run.threads = threads;
@@ -472,6 +504,16 @@ impl RunConfig {
         if self.run.threads == 0 {
             bail!("run.threads = 0 (at least 1)");
         }
+        if let (true, Some(b)) = (self.run.env == "arm", self.sac.critic_target_bound) {
+            let need = self.arm_return_bound();
+            if f64::from(b) < need {
+                bail!(
+                    "sac.critic_target_bound = {b} is below the largest return of the arm's \
+                     scaled rewards ({need:.4}, from arm.success_reward, the shaping and \
+                     trainer.reward_scale): raise it (a very large value switches it off)"
+                );
+            }
+        }
         Ok(())
     }
 }
@@ -507,6 +549,35 @@ mod tests {
             let max_return = max_reward / (1.0 - c.discrete_sac.gamma);
             assert!(b.unwrap() >= max_return, "{preset:?}: {b:?} < {max_return}");
         }
+    }
+
+    /// Every preset bounds the arm critics' targets (without the bound two
+    /// of six planner runs of Table 1 collapsed late with the critics
+    /// overestimating), the bound is above the largest return of the scaled
+    /// rewards, and a config whose rewards outgrow it is refused by name.
+    #[test]
+    fn every_preset_bounds_the_arm_critics_targets() {
+        for &preset in <Preset as clap::ValueEnum>::value_variants() {
+            let c = RunConfig::preset_for_env(preset, "arm");
+            assert_eq!(
+                c.sac.critic_target_bound,
+                Some(ARM_CRITIC_TARGET_BOUND),
+                "{preset:?}"
+            );
+            let need = c.arm_return_bound();
+            assert!((need - 150.5 / 150.0).abs() < 1e-6, "{need}");
+            assert!(f64::from(ARM_CRITIC_TARGET_BOUND) >= need);
+            c.validate().unwrap();
+            let pusher = RunConfig::preset_for_env(preset, "pusher");
+            assert_eq!(pusher.sac.critic_target_bound, None, "{preset:?}");
+        }
+        let mut c = RunConfig::preset_for_env(Preset::Medium, "arm");
+        c.arm.success_reward = 300.0;
+        let e = format!("{:#}", c.validate().unwrap_err());
+        assert!(e.contains("sac.critic_target_bound = 1.05"), "{e}");
+        assert!(e.contains("arm.success_reward"), "{e}");
+        c.sac.critic_target_bound = Some(2.1);
+        c.validate().unwrap();
     }
 
     #[test]
