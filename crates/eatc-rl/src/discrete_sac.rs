@@ -23,7 +23,7 @@
 use crate::checkpoint::{self, ReplayCursor, ReplaySave};
 use crate::common::{guard, guard_param, join, make_pool, ActMode};
 use crate::config::{DiscreteSacConfig, EntropyCoef};
-use crate::math::discrete_sac_targets;
+use crate::math::{bound_targets, discrete_sac_targets};
 use crate::nets::{InferScratch, Net};
 use crate::optim::{adam_step, ScalarAdam};
 use crate::replay::{Batch, ReplayBuffer, Transition};
@@ -422,12 +422,7 @@ impl DiscreteSac {
             gamma,
             y,
         );
-        // the largest target before the bound, so the statistic shows what
-        // the bound caught
-        let target_max = y.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        if let Some(bound) = self.config.critic_target_bound {
-            y.iter_mut().for_each(|v| *v = v.clamp(-bound, bound));
-        }
+        let target_max = bound_targets(y, self.config.critic_target_bound);
         for j in 0..b * n {
             min_q[j] = lane0.q[j].min(lane1.q[j]);
         }

@@ -142,6 +142,17 @@ pub fn sac_targets(
     }
 }
 
+/// Clamp the soft targets `y` to `[−bound, bound]` when a bound is set
+/// (`critic_target_bound` of both SACs) and return the largest target
+/// before the clamp, so that the statistic shows what the bound caught.
+pub(crate) fn bound_targets(y: &mut [f32], bound: Option<f32>) -> f32 {
+    let target_max = y.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    if let Some(bound) = bound {
+        y.iter_mut().for_each(|v| *v = v.clamp(-bound, bound));
+    }
+    target_max
+}
+
 /// Discrete SAC's critic target for a batch of `out.len()` rows and `n`
 /// actions: `V_k = Σ_a p'_{ka} (min(q1_{ka}, q2_{ka}) − α log p'_{ka})`,
 /// `y_k = r_k + γ (1 − done_k) V_k`.

@@ -34,7 +34,9 @@
 use crate::checkpoint::{self, ReplayCursor, ReplaySave};
 use crate::common::{add_shadow_grads, guard, guard_param, join, make_pool, ActMode};
 use crate::config::{EntropyCoef, SacConfig};
-use crate::math::{fill_standard_normal, sac_targets, squash_backward, squash_forward};
+use crate::math::{
+    bound_targets, fill_standard_normal, sac_targets, squash_backward, squash_forward,
+};
 use crate::nets::{linear_row, mlp_infer, relu_mlp};
 use crate::optim::{adam_step, ScalarAdam};
 use crate::replay::{Batch, ReplayBuffer, Transition};
@@ -611,10 +613,7 @@ impl Sac {
             gamma,
             y,
         );
-        let target_max = y.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        if let Some(bound) = self.config.critic_target_bound {
-            y.iter_mut().for_each(|v| *v = v.clamp(-bound, bound));
-        }
+        let target_max = bound_targets(y, self.config.critic_target_bound);
         let mut min_q_pi_sum = 0.0f32;
         let inv = -1.0 / b as f32;
         lane0.seed.resize(b, 0.0);
