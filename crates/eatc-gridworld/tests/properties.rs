@@ -146,8 +146,13 @@ proptest! {
         prop_assert_eq!(tail[9 + s.phase().min(3)], 1.0);
     }
 
+    /// The generator keeps no move that fails the feasibility check, so it
+    /// never turns a state that passes the check into one that fails it. The
+    /// agent itself can fail the check (placing an object in the only gap of
+    /// a wall); the placed object is then next to it and can be picked up
+    /// again, and until then only moves that reopen a path are kept.
     #[test]
-    fn eg_moves_at_most_one_cell_and_never_leaves_infeasible(
+    fn eg_moves_at_most_one_cell_and_never_makes_a_feasible_state_infeasible(
         kind in 0usize..3, idx in 0usize..250, seed in any::<u64>(),
         codes in proptest::collection::vec(0usize..125, 1..80),
         actions in proptest::collection::vec(0usize..6, 80),
@@ -158,6 +163,7 @@ proptest! {
         env.reset(task_of(0, idx), &mut rng, &mut obs);
         for (code, a) in codes.iter().zip(&actions) {
             let before: Vec<Pos> = env.state().obstacles().to_vec();
+            let was_feasible = feasible(&env);
             let result = env.perturb(&[*code as f32]);
             let after = env.state().obstacles();
             for (p, q) in before.iter().zip(after) {
@@ -167,7 +173,9 @@ proptest! {
             if result == Perturbation::RevertedInfeasible {
                 prop_assert_eq!(&before[..], after);
             }
-            prop_assert!(feasible(&env), "infeasible environment left in place");
+            let moved = before[..] != after[..];
+            prop_assert!(!moved || feasible(&env), "a move was kept that fails the check");
+            prop_assert!(!was_feasible || feasible(&env), "the generator made a feasible state infeasible");
             if env.step(&[*a as f32], &mut rng, &mut obs).terminated { break; }
         }
     }
