@@ -242,6 +242,14 @@ pub enum Perturbation {
 pub trait Perturbable: GoalEnv {
     /// Action space of the generator (b_t).
     fn perturbation_space(&self) -> &Space;
+    /// How a discrete [`Perturbable::perturbation_space`] factors:
+    /// `Some((n, k))` when it is `Space::Discrete(n^k)` and an index `b` is
+    /// `k` independent choices of `n`, choice `i` being `(b / n^i) % n` (the
+    /// gridworld: one move of five for each of three obstacles). A generator
+    /// may then learn the choices separately. Default: `None` (no structure).
+    fn perturbation_factors(&self) -> Option<(usize, usize)> {
+        None
+    }
     /// The generator's observation of the environment near the agent (length
     /// `perturbation_obs_dim()`); the trainer appends the sub-task's goals and
     /// the agent's achieved goal to build s_e.

@@ -1,6 +1,9 @@
 //! [`AdversarialGenerator`].
 
-use eatc_core::{ActMode, EnvGenerator, Persist, PersistError, Rng, Space, Stats, TrainError};
+use eatc_core::trainer::generator_state_dim;
+use eatc_core::{
+    ActMode, EnvGenerator, Persist, PersistError, Perturbable, Rng, Space, Stats, TrainError,
+};
 use eatc_rl::a2c::PolicyKind;
 use eatc_rl::{A2c, A2cConfig, RlError};
 use rand::Rng as _;
@@ -41,6 +44,16 @@ pub struct EnvGenConfig {
     /// too few for a policy-gradient step on normalised advantages; larger
     /// values pool several layers (and episodes) into one rollout.
     pub min_batch: usize,
+    /// Where the environment declares that its discrete perturbation space
+    /// factors ([`eatc_core::Perturbable::perturbation_factors`]; the
+    /// gridworld's 125 joint moves are a move for each of three obstacles),
+    /// learn one categorical per factor instead of one over the joint space
+    /// (used by [`AdversarialGenerator::for_env`]). Default `false`: against
+    /// the scripted agent of `tests/generator_learning.rs` on the 250
+    /// training layouts of a run neither policy is measurably adversarial
+    /// (docs/DECISIONS.md, "The environment generator"), so the paper's
+    /// single categorical stays the default.
+    pub factored: bool,
 }
 
 impl EnvGenConfig {
@@ -71,6 +84,7 @@ impl Default for EnvGenConfig {
             },
             probe_rate: 0.1,
             min_batch: 1,
+            factored: false,
         }
     }
 }
@@ -81,6 +95,34 @@ pub enum EnvGenError {
     /// The A2C learner rejected its config.
     #[error("environment generator: {0}")]
     Learner(#[from] RlError),
+    /// The environment's declared factorisation does not match its space.
+    #[error(
+        "environment generator: perturbation_factors {factors:?} do not factor the \
+         perturbation space {space:?} (need Discrete(n^k) for factors (n, k))"
+    )]
+    Factors {
+        /// The declared `(n, k)`.
+        factors: (usize, usize),
+        /// The perturbation space.
+        space: Space,
+    },
+}
+
+/// The generator's policy for `space`: one categorical per factor where
+/// `factors` is given (it must factor the space), else
+/// [`PolicyKind::from_space`].
+fn policy_kind(space: &Space, factors: Option<(usize, usize)>) -> Result<PolicyKind, EnvGenError> {
+    let Some((n, k)) = factors else {
+        return Ok(PolicyKind::from_space(space));
+    };
+    let kind = PolicyKind::Factored { n, factors: k };
+    match (space, kind.discrete_actions()) {
+        (Space::Discrete(total), Some(joint)) if *total == joint => Ok(kind),
+        _ => Err(EnvGenError::Factors {
+            factors: (n, k),
+            space: space.clone(),
+        }),
+    }
 }
 
 /// A proposal waiting for its outcome: (s_e, b_t).
@@ -119,7 +161,33 @@ impl AdversarialGenerator {
         space: &Space,
         rng: &mut Rng,
     ) -> Result<Self, EnvGenError> {
-        let a2c = A2c::new(cfg.a2c, state_dim, PolicyKind::from_space(space), rng)?;
+        Self::with_policy(cfg, state_dim, space, PolicyKind::from_space(space), rng)
+    }
+
+    /// The generator for `env`: its state is
+    /// [`eatc_core::trainer::generator_state_dim`] values, its action space
+    /// the environment's, and (with [`EnvGenConfig::factored`]) its policy one
+    /// categorical per factor where the environment declares
+    /// [`Perturbable::perturbation_factors`].
+    pub fn for_env<E: Perturbable + ?Sized>(
+        cfg: EnvGenConfig,
+        env: &E,
+        rng: &mut Rng,
+    ) -> Result<Self, EnvGenError> {
+        let space = env.perturbation_space();
+        let factors = env.perturbation_factors().filter(|_| cfg.factored);
+        let kind = policy_kind(space, factors)?;
+        Self::with_policy(cfg, generator_state_dim(env), space, kind, rng)
+    }
+
+    fn with_policy(
+        cfg: EnvGenConfig,
+        state_dim: usize,
+        space: &Space,
+        kind: PolicyKind,
+        rng: &mut Rng,
+    ) -> Result<Self, EnvGenError> {
+        let a2c = A2c::new(cfg.a2c, state_dim, kind, rng)?;
         Ok(AdversarialGenerator {
             a2c,
             space: space.clone(),
@@ -396,6 +464,7 @@ mod tests {
             },
             probe_rate: 0.0,
             min_batch: 1,
+            factored: false,
         };
         let (h, r) = categorical_toy(sb3, 600);
         assert!(
@@ -479,6 +548,22 @@ mod tests {
         eg.reward(-1.0, true);
         let s = eg.train(&mut rng).unwrap();
         assert_eq!(s.get("steps"), Some(20.0));
+    }
+
+    #[test]
+    fn factors_must_factor_the_space() {
+        let space = Space::Discrete(125);
+        assert_eq!(
+            policy_kind(&space, Some((5, 3))).unwrap(),
+            PolicyKind::Factored { n: 5, factors: 3 }
+        );
+        assert_eq!(
+            policy_kind(&space, None).unwrap(),
+            PolicyKind::Categorical { n: 125 }
+        );
+        let err = policy_kind(&space, Some((4, 3))).unwrap_err().to_string();
+        assert!(err.contains("(4, 3)") && err.contains("125"), "{err}");
+        assert!(policy_kind(&Space::uniform_box(2, -1.0, 1.0), Some((5, 3))).is_err());
     }
 
     #[test]

@@ -77,6 +77,10 @@ impl Perturbable for GridEnv {
     fn perturbation_space(&self) -> &Space {
         &PERTURBATION_SPACE
     }
+    /// Five moves for each of the three selected obstacles ([`eg_digits`]).
+    fn perturbation_factors(&self) -> Option<(usize, usize)> {
+        Some((5, EG_OBSTACLES))
+    }
 
     fn perturbation_obs(&self, out: &mut [f32]) {
         self.state.observe(&mut out[..OBS_DIM]);

@@ -1,6 +1,7 @@
 //! Advantage actor-critic (Mnih et al. 2016) with a Gaussian policy
-//! (continuous actions — the environment generator's `b_t`) or a
-//! categorical one (the gridworld EG).
+//! (continuous actions — the environment generator's `b_t`), a
+//! categorical one, or a factored categorical one (the gridworld EG: one
+//! independent 5-way choice per movable obstacle, stored as one joint index).
 //!
 //! The caller [`record`](A2c::record)s steps — each with its true next
 //! observation and the terminal/truncated flags, like the replay buffer —
@@ -48,6 +49,20 @@ pub enum PolicyKind {
         /// Number of actions.
         n: usize,
     },
+    /// `factors` independent categoricals over `n` choices each (SB3's
+    /// `MultiDiscrete` with equal sizes), stored as one `f32` joint index
+    /// `Σ_i d_i n^i` so that it acts in `Space::Discrete(n^factors)`. The
+    /// policy outputs `factors · n` logits; `log π(a) = Σ_i log π_i(d_i)` and
+    /// the entropy is the sum of the factors'. Where a joint action is a
+    /// product of separate choices (which way each of three obstacles moves)
+    /// this learns each choice from every proposal that made it, where a
+    /// `n^factors`-way categorical learns each joint action only from itself.
+    Factored {
+        /// Choices per factor.
+        n: usize,
+        /// Number of factors.
+        factors: usize,
+    },
 }
 
 impl PolicyKind {
@@ -62,13 +77,44 @@ impl PolicyKind {
     fn action_dim(self) -> usize {
         match self {
             PolicyKind::Gaussian { dim } => dim,
-            PolicyKind::Categorical { .. } => 1,
+            PolicyKind::Categorical { .. } | PolicyKind::Factored { .. } => 1,
         }
     }
     fn out_dim(self) -> usize {
         match self {
             PolicyKind::Gaussian { dim } => dim,
             PolicyKind::Categorical { n } => n,
+            PolicyKind::Factored { n, factors } => n * factors,
+        }
+    }
+    /// Number of distinct discrete actions (`None` for a Gaussian).
+    pub fn discrete_actions(self) -> Option<usize> {
+        match self {
+            PolicyKind::Gaussian { .. } => None,
+            PolicyKind::Categorical { n } => Some(n),
+            PolicyKind::Factored { n, factors } => {
+                n.checked_pow(u32::try_from(factors).unwrap_or(u32::MAX))
+            }
+        }
+    }
+}
+
+/// Sample from (or take the arg-max of) the softmax of `logits`.
+fn pick_categorical(logits: &[f32], mode: ActMode, rng: &mut Rng) -> usize {
+    let m = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    match mode {
+        ActMode::Deterministic => logits.iter().position(|&v| v == m).unwrap_or(0),
+        ActMode::Explore => {
+            let s: f32 = logits.iter().map(|v| (v - m).exp()).sum();
+            let u: f32 = rng.random::<f32>() * s;
+            let mut acc = 0.0;
+            for (k, v) in logits.iter().enumerate() {
+                acc += (v - m).exp();
+                if u < acc {
+                    return k;
+                }
+            }
+            logits.len() - 1
         }
     }
 }
@@ -146,11 +192,19 @@ impl A2c {
         rng: &mut Rng,
     ) -> Result<Self, RlError> {
         config.validate()?;
-        if kind.out_dim() == 0 || matches!(kind, PolicyKind::Categorical { n } if n < 2) {
+        let bad_discrete = match kind {
+            PolicyKind::Gaussian { .. } => false,
+            PolicyKind::Categorical { n } => n < 2,
+            PolicyKind::Factored { n, factors } => {
+                n < 2 || factors == 0 || kind.discrete_actions().is_none_or(|total| total > 1 << 24)
+            }
+        };
+        if kind.out_dim() == 0 || bad_discrete {
             return Err(RlError::Config {
                 field: "policy",
                 value: format!("{kind:?}"),
-                reason: "needs >= 1 continuous or >= 2 discrete actions",
+                reason: "needs >= 1 continuous or >= 2 discrete actions \
+                         (at most 2^24 joint actions, exact as an f32 index)",
             });
         }
         let mut store = ParamStore::new();
@@ -173,7 +227,7 @@ impl A2c {
                 SaveLayout::Vector,
                 &vec![config.log_std_init; dim],
             )),
-            PolicyKind::Categorical { .. } => None,
+            PolicyKind::Categorical { .. } | PolicyKind::Factored { .. } => None,
         };
         let opt = Adam::new(&store, AdamConfig::with_lr(config.lr));
         Ok(A2c {
@@ -251,26 +305,16 @@ impl A2c {
                     };
                 }
             }
-            PolicyKind::Categorical { n } => {
-                let m = self.out.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-                let pick = match mode {
-                    ActMode::Deterministic => self.out.iter().position(|&v| v == m).unwrap_or(0),
-                    ActMode::Explore => {
-                        let s: f32 = self.out.iter().map(|v| (v - m).exp()).sum();
-                        let u: f32 = rng.random::<f32>() * s;
-                        let mut acc = 0.0;
-                        let mut pick = n - 1;
-                        for (k, v) in self.out.iter().enumerate() {
-                            acc += (v - m).exp();
-                            if u < acc {
-                                pick = k;
-                                break;
-                            }
-                        }
-                        pick
-                    }
-                };
-                action_out[0] = pick as f32;
+            PolicyKind::Categorical { .. } => {
+                action_out[0] = pick_categorical(&self.out, mode, rng) as f32;
+            }
+            PolicyKind::Factored { n, .. } => {
+                let (mut code, mut place) = (0usize, 1usize);
+                for logits in self.out.chunks_exact(n) {
+                    code += place * pick_categorical(logits, mode, rng);
+                    place *= n;
+                }
+                action_out[0] = code as f32;
             }
         }
     }
@@ -294,7 +338,7 @@ impl A2c {
             self.kind.action_dim(),
             "A2c::record: action length"
         );
-        if let PolicyKind::Categorical { n } = self.kind {
+        if let Some(n) = self.kind.discrete_actions() {
             assert!(
                 action[0] >= 0.0 && (action[0] as usize) < n,
                 "A2c::record: action {} out of range",
@@ -379,6 +423,36 @@ impl A2c {
                 let p = g.exp(lsm);
                 let pl = g.mul(p, lsm);
                 let s = g.sum_all(pl);
+                let ent = g.mul_scalar(s, -1.0 / n as f32);
+                (lp, ent)
+            }
+            PolicyKind::Factored { n: k, factors } => {
+                let mut lp_sum: Option<eatc_tensor::Var> = None;
+                let mut pl_sum: Option<eatc_tensor::Var> = None;
+                let mut place = 1usize;
+                for f in 0..factors {
+                    idx.clear();
+                    idx.extend(rollout.actions.iter().map(|&a| ((a as usize) / place) % k));
+                    place *= k;
+                    let logits = g.slice_cols(out, f * k, (f + 1) * k);
+                    let lsm = g.log_softmax(logits);
+                    let lp = g.gather(lsm, idx);
+                    let p = g.exp(lsm);
+                    let pl = g.mul(p, lsm);
+                    let s = g.sum_all(pl);
+                    lp_sum = Some(match lp_sum {
+                        Some(acc) => g.add(acc, lp),
+                        None => lp,
+                    });
+                    pl_sum = Some(match pl_sum {
+                        Some(acc) => g.add(acc, s),
+                        None => s,
+                    });
+                }
+                let (lp, s) = (
+                    lp_sum.expect("at least one factor"),
+                    pl_sum.expect("at least one factor"),
+                );
                 let ent = g.mul_scalar(s, -1.0 / n as f32);
                 (lp, ent)
             }

@@ -290,6 +290,56 @@ fn a2c_categorical_finds_the_best_bandit_arm() {
     assert!(picks > 150, "best arm sampled {picks}/200 times");
 }
 
+/// Mean reward of the last 200 of 1,200 pulls (150 updates of 8) on a
+/// product-structured bandit: the action is three digits of five (one joint
+/// index of 125), each digit equal to its own target earns a third of the
+/// reward, plus noise in ±0.5.
+fn product_bandit(kind: PolicyKind) -> f32 {
+    const TARGET: [usize; 3] = [3, 1, 4];
+    let cfg = A2cConfig {
+        lr: 3e-3,
+        ent_coef: 0.001,
+        normalize_advantage: true,
+        ..A2cConfig::default()
+    };
+    let mut rng = eatc_core::rng_from_seed(21);
+    let mut a2c = A2c::new(cfg, 1, kind, &mut rng).unwrap();
+    let obs = [1.0f32];
+    let mut a = [0.0f32];
+    let mut late = Vec::new();
+    for u in 0..150 {
+        for _ in 0..8 {
+            a2c.act(&obs, ActMode::Explore, &mut rng, &mut a);
+            let b = a[0] as usize;
+            assert!(b < 125, "joint index {b}");
+            let hits = (0..3)
+                .filter(|&i| (b / 5usize.pow(i as u32)) % 5 == TARGET[i])
+                .count();
+            let r = hits as f32 / 3.0 + rng.random_range(-0.5..0.5);
+            if u >= 125 {
+                late.push(hits as f32 / 3.0);
+            }
+            a2c.record(&obs, &a, r, &obs, true, false);
+        }
+        a2c.update().unwrap();
+    }
+    late.iter().sum::<f32>() / late.len() as f32
+}
+
+/// A factored policy learns each digit from every pull that chose it, so on
+/// a product-structured bandit it beats the 125-way categorical, which
+/// learns each joint action only from its own pulls (uniform: 0.2).
+#[test]
+fn a2c_factored_policy_learns_a_product_bandit_faster_than_a_joint_one() {
+    let factored = product_bandit(PolicyKind::Factored { n: 5, factors: 3 });
+    let joint = product_bandit(PolicyKind::Categorical { n: 125 });
+    eprintln!("last 200 pulls: factored {factored}, joint {joint}");
+    assert!(
+        factored > 0.8 && factored > joint + 0.2,
+        "mean reward of the last 200 pulls: factored {factored}, joint {joint}"
+    );
+}
+
 #[test]
 fn fixed_alpha_is_not_tuned() {
     let cfg = SacConfig {

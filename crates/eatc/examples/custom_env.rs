@@ -7,7 +7,7 @@
 //! budget (under a minute) and prints the evaluation; `-- --steps N` trains longer.
 #![allow(clippy::print_stdout, reason = "an example prints its results")]
 
-use eatc_core::trainer::{agent_input_dim, generator_state_dim, Trainer, TrainerConfig};
+use eatc_core::trainer::{agent_input_dim, Trainer, TrainerConfig};
 use eatc_core::{
     Env, EnvSpec, GoalEnv, Perturbable, Perturbation, Restore, Rng, Space, Split, StepOutcome,
     SuiteSpec, TaskRef,
@@ -246,12 +246,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         spec.goal_tolerance,
         &mut rng,
     )?;
-    let generator = AdversarialGenerator::new(
-        EnvGenConfig::default(),
-        generator_state_dim(&env),
-        env.perturbation_space(),
-        &mut rng,
-    )?;
+    let generator = AdversarialGenerator::for_env(EnvGenConfig::default(), &env, &mut rng)?;
     let cfg = TrainerConfig {
         depth: 2,
         total_env_steps: steps,

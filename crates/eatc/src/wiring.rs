@@ -13,9 +13,7 @@ use eatc_baselines::hrl::Hrl;
 use eatc_baselines::poet::{Poet, PoetMutation};
 use eatc_baselines::vds::Vds;
 use eatc_baselines::Method;
-use eatc_core::trainer::{
-    agent_input_dim, generator_state_dim, EvalEpisode, EvalReport, Strategy, Trainer,
-};
+use eatc_core::trainer::{agent_input_dim, EvalEpisode, EvalReport, Strategy, Trainer};
 use eatc_core::{
     Agent, Env, EnvGenerator, EnvParams, Overlay, Persist, Perturbable, Render, Restore, Scene,
     Split,
@@ -190,12 +188,7 @@ where
     A: Agent,
 {
     let planner = path_planner(&env, cfg, rng)?;
-    let generator = AdversarialGenerator::new(
-        cfg.envgen.clone(),
-        generator_state_dim(&env),
-        env.perturbation_space(),
-        rng,
-    )?;
+    let generator = AdversarialGenerator::for_env(cfg.envgen.clone(), &env, rng)?;
     Ok(Trainer::new(env, agent, planner, generator, tcfg, seed))
 }
 
