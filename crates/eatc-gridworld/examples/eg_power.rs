@@ -85,10 +85,8 @@ fn main() {
                 task: 0,
             };
             env.reset_with_seed(task, i as u64);
-            loop {
-                if env.state().status() != Status::Running {
-                    break;
-                }
+            // along the solver's own path, until the episode ends
+            while env.state().status() == Status::Running {
                 let s = env.save_state();
                 let (base, solved) = finish(&mut env);
                 if !solved {
