@@ -12,6 +12,7 @@
 //! aggregates it ([`report`]). See `docs/EXPERIMENTS.md`.
 #![allow(clippy::print_stdout, reason = "xtask is a command-line tool")]
 
+mod archive;
 mod bench_all;
 mod report;
 mod slurm;
@@ -119,6 +120,25 @@ enum Cmd {
         /// Do not build `eatc` first (use the existing binary).
         #[arg(long)]
         no_build: bool,
+    },
+    /// Copy a sweep folder's results without its checkpoints into an archive
+    /// to commit (config.toml, meta.json, summary.json, metrics.jsonl
+    /// gzipped), in the same layout, so `report <archive>` reads it; archiving
+    /// into an existing archive adds and replaces runs.
+    Archive {
+        /// The sweep folder, e.g. `runs/table2-medium-salad-hunting`.
+        dir: PathBuf,
+        /// The archive (default `docs/runs/<sweep>`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The sweep file to record as the archive's `sweep.toml` (default:
+        /// keep the archive's, else copy the sweep folder's), e.g. the
+        /// experiments file when the folder ran only part of it.
+        #[arg(long)]
+        spec: Option<PathBuf>,
+        /// Also archive runs without `summary.json`.
+        #[arg(long)]
+        include_unfinished: bool,
     },
     /// Aggregate a sweep folder: mean ± std over seeds as Markdown tables and
     /// PNG/SVG figures in `runs/<sweep>/report/`.
@@ -326,6 +346,27 @@ fn main() -> Result<()> {
         } => cmd_sweep(
             &file, jobs, emit, script, eatc, &runs_dir, dry_run, no_build,
         ),
+        Cmd::Archive {
+            dir,
+            out,
+            spec,
+            include_unfinished,
+        } => {
+            let out = out.unwrap_or_else(|| {
+                workspace_root()
+                    .join("docs/runs")
+                    .join(report::dir_name(&dir))
+            });
+            let a = archive::archive(&dir, &out, spec.as_deref(), include_unfinished)?;
+            for r in &a.runs {
+                println!("archived {r}");
+            }
+            for r in &a.unfinished {
+                println!("left out (unfinished; --include-unfinished adds it) {r}");
+            }
+            println!("wrote {} ({} runs)", out.display(), a.runs.len());
+            Ok(())
+        }
         Cmd::Report {
             dir,
             include_unfinished,

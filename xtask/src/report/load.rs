@@ -96,11 +96,10 @@ pub(super) fn path_get(v: &Value, path: &str) -> Option<f64> {
 }
 
 impl RunData {
-    /// Load a run folder (metrics.jsonl required, summary.json optional).
+    /// Load a run folder (metrics.jsonl, or an archive's metrics.jsonl.gz,
+    /// required; summary.json optional).
     pub fn load(dir: &Path, method: &str, benchmark: &str, seed: u64) -> Result<RunData> {
-        let mpath = dir.join("metrics.jsonl");
-        let text =
-            fs::read_to_string(&mpath).with_context(|| format!("reading {}", mpath.display()))?;
+        let (mpath, text) = read_metrics(dir)?;
         let mut metrics = Vec::new();
         for (i, line) in text.lines().enumerate() {
             if line.trim().is_empty() {
@@ -191,6 +190,29 @@ impl RunData {
     }
 }
 
+/// Whether `dir` holds a run's metrics (plain, or gzipped by `xtask archive`).
+fn has_metrics(dir: &Path) -> bool {
+    dir.join("metrics.jsonl").is_file() || dir.join("metrics.jsonl.gz").is_file()
+}
+
+/// The path and text of a run folder's metrics: `metrics.jsonl`, else
+/// `metrics.jsonl.gz`.
+fn read_metrics(dir: &Path) -> Result<(PathBuf, String)> {
+    let plain = dir.join("metrics.jsonl");
+    if plain.is_file() {
+        let text =
+            fs::read_to_string(&plain).with_context(|| format!("reading {}", plain.display()))?;
+        return Ok((plain, text));
+    }
+    let gz = dir.join("metrics.jsonl.gz");
+    let file = fs::File::open(&gz)
+        .with_context(|| format!("reading {} (or {})", plain.display(), gz.display()))?;
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(file), &mut text)
+        .with_context(|| format!("{}: not a gzipped text file", gz.display()))?;
+    Ok((gz, text))
+}
+
 /// The loaded sweep: its spec and its runs.
 pub struct SweepData {
     /// The spec (from `sweep.toml`, or discovered from the folders).
@@ -252,7 +274,8 @@ pub(super) fn discover_spec(dir: &Path) -> Result<Sweep> {
     Sweep::parse(&text, &file_name(dir), dir)
 }
 
-pub(super) fn file_name(p: &Path) -> String {
+/// The last component of `p` (empty when it has none).
+pub fn file_name(p: &Path) -> String {
     p.file_name()
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_default()
@@ -283,7 +306,7 @@ pub fn load(dir: &Path, include_unfinished: bool) -> Result<SweepData> {
     for r in sweep.runs() {
         let rd = r.dir(dir);
         let finished = rd.join("summary.json").is_file();
-        if (finished || include_unfinished) && rd.join("metrics.jsonl").is_file() {
+        if (finished || include_unfinished) && has_metrics(&rd) {
             runs.push(RunData::load(&rd, &r.method, &r.benchmark, r.seed)?);
         }
         if !finished {
