@@ -161,6 +161,13 @@ pub fn metrics_row(
         ratio(c.protected, c.proposals),
     );
     put(&mut row, "eg/proposals", c.proposals as f64);
+    if c.counterfactual_steps > 0 {
+        put(
+            &mut row,
+            "eg/counterfactual_steps",
+            c.counterfactual_steps as f64,
+        );
+    }
     put(
         &mut row,
         "eg/infeasible_rate",

@@ -54,15 +54,27 @@ pub enum GeneratorReward {
     /// slows the agent down (an obstacle between agent and sub-goal) is told
     /// so before it can make the agent fail. Default (docs/DECISIONS.md).
     TimeCost,
+    /// `time-cost` of the perturbed sub-task minus `time-cost` of the same
+    /// sub-task without the proposal, run first from the same state with the
+    /// same random numbers and nothing learned from it (a paired
+    /// counterfactual): the proposal's own effect on the agent, in [−1, 1],
+    /// without the sub-task's own difficulty, which dominates the raw
+    /// reward's variance across layouts. A proposal that changes nothing
+    /// earns 0 without a counterfactual run. The counterfactual steps are
+    /// not training steps and do not count toward the budget
+    /// (`eg/counterfactual_steps` logs them).
+    Counterfactual,
 }
 
 impl GeneratorReward {
-    /// r_e of a sub-task that was `reached` after `steps` of `budget` steps.
+    /// r_e of a sub-task that was `reached` after `steps` of `budget` steps
+    /// (for [`GeneratorReward::Counterfactual`]: the `time-cost` part, from
+    /// which the trainer subtracts the unperturbed run's).
     pub fn of(self, reached: bool, steps: usize, budget: usize) -> f32 {
         match (self, reached) {
             (_, false) => 0.0,
             (GeneratorReward::Completion, true) => -1.0,
-            (GeneratorReward::TimeCost, true) => {
+            (GeneratorReward::TimeCost | GeneratorReward::Counterfactual, true) => {
                 -(1.0 - steps as f32 / budget.max(1) as f32).clamp(0.0, 1.0)
             }
         }

@@ -1,8 +1,8 @@
 //! One training episode: top-down construction (Alg. 4), bottom-up traversal
 //! with the generator and REACH (Alg. 5), and the planner's credit assignment.
 
-use super::LayerSchedule;
 use super::{subtask_budget, EpisodeOutcome, SubtaskResult, Trainer};
+use super::{GeneratorReward, LayerSchedule, Storage};
 use crate::{
     ActMode, Agent, EnvGenerator, MidpointSample, Perturbable, Perturbation, Planner, Restore,
     SegmentRecord, TaskRef, TrainError,
@@ -78,6 +78,46 @@ where
             self.state.env_steps += r.steps as u64;
         }
         r
+    }
+
+    /// The `time-cost` generator reward the agent would have earned on the
+    /// sub-task `item` from the environment state `before` (without the
+    /// proposal just applied): run with a copy of the trainer's RNG (so the
+    /// perturbed run that follows sees the same random numbers), exploring
+    /// as in training, nothing stored or learned. Leaves the environment as
+    /// it was when called (perturbed).
+    fn counterfactual_time_cost(
+        &mut self,
+        before: &E::State,
+        item: &Item,
+        layer: usize,
+        budget: usize,
+    ) -> f32 {
+        let perturbed = self.env.save_state();
+        self.env.restore_state(before);
+        let mut rng = self.state.rng.clone();
+        let storage = self.cfg.storage();
+        let r = super::run_subtask(
+            &mut self.env,
+            &mut Unlearning(&mut self.agent),
+            &mut rng,
+            &super::Subtask {
+                goal: &item.goal,
+                target: item.target,
+                next_goal: None,
+                budget,
+                layer,
+                learn: Some(Storage {
+                    hindsight: 0,
+                    ..storage
+                }),
+                pursue: self.cfg.subgoal_shaping,
+            },
+            &mut |_| {},
+        );
+        self.state.counters.counterfactual_steps += r.steps as u64;
+        self.env.restore_state(&perturbed);
+        GeneratorReward::TimeCost.of(r.reached, r.steps, budget)
     }
 
     /// One episode on `task`; returns whether layer 0 solved it.
@@ -264,6 +304,9 @@ where
         let budget = subtask_budget(&self.env, k);
         let mut acc: Vec<Vec<Option<f32>>> = vec![vec![None; 1 << k]; phases];
         let mut pending_eg: Option<f32> = None;
+        // GeneratorReward::Counterfactual: the unperturbed run's time-cost
+        // reward for the current proposal (NaN: the proposal changed nothing)
+        let mut baseline_r_e: Option<f32> = None;
         let mut eg_return = 0.0f64;
         let mut ret = 0.0f32;
         let mut solved = false;
@@ -299,11 +342,25 @@ where
                 for it in &seq[idx..] {
                     protected.extend_from_slice(&it.goal);
                 }
-                match self.env.perturb_protecting(&b, &protected) {
+                let paired = self.cfg.generator_reward == GeneratorReward::Counterfactual;
+                let unperturbed =
+                    paired.then(|| (self.env.save_state(), self.env.params_snapshot()));
+                let outcome = self.env.perturb_protecting(&b, &protected);
+                match outcome {
                     Perturbation::Accepted => {}
                     Perturbation::RevertedInfeasible => self.state.counters.infeasible += 1,
                     Perturbation::RevertedProtected => self.state.counters.protected += 1,
                 }
+                baseline_r_e = match unperturbed {
+                    Some((before, theta)) => {
+                        let changed = outcome == Perturbation::Accepted
+                            && (theta.is_none() || theta != self.env.params_snapshot());
+                        changed
+                            .then(|| self.counterfactual_time_cost(&before, &seq[idx], k, budget))
+                    }
+                    None => None,
+                }
+                .or(paired.then_some(f32::NAN));
             }
             // where REACH restarts if this sub-task fails (Alg. 5 line 27:
             // s0 is the state the last reached sub-goal left the agent in)
@@ -348,7 +405,12 @@ where
                 self.state.counters.subtasks_reached += 1;
             }
             if !retry {
-                let r_e = self.cfg.generator_reward.of(r.reached, r.steps, budget);
+                let mut r_e = self.cfg.generator_reward.of(r.reached, r.steps, budget);
+                // the paired reward: minus the unperturbed run's; a proposal
+                // that changed nothing (NaN) earns 0
+                if let Some(base) = baseline_r_e.take() {
+                    r_e = if base.is_nan() { 0.0 } else { r_e - base };
+                }
                 eg_return += r_e as f64;
                 pending_eg = Some(r_e);
             }
@@ -519,4 +581,19 @@ pub(crate) fn charge_midpoints(
             }
         })
         .collect()
+}
+
+/// An agent that acts as the wrapped one and learns nothing: the
+/// counterfactual sub-tasks of [`GeneratorReward::Counterfactual`] explore
+/// as training does but store no transition.
+struct Unlearning<'a, A>(&'a mut A);
+
+impl<A: Agent> Agent for Unlearning<'_, A> {
+    fn act(&mut self, input: &[f32], mode: ActMode, rng: &mut crate::Rng, action: &mut [f32]) {
+        self.0.act(input, mode, rng, action);
+    }
+    fn observe(&mut self, _: &crate::Transition<'_>) {}
+    fn train(&mut self, _: usize, _: &mut crate::Rng) -> Result<crate::Stats, TrainError> {
+        Ok(crate::Stats::default())
+    }
 }

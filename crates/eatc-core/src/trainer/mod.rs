@@ -97,6 +97,10 @@ pub struct Counters {
     pub tasks_seen: u64,
     /// REACH re-plans.
     pub replans: u64,
+    /// Environment steps of the unperturbed counterfactual sub-tasks of
+    /// [`GeneratorReward::Counterfactual`] (not training steps).
+    #[serde(default)]
+    pub counterfactual_steps: u64,
     /// Sum of the generator's episode returns and their count.
     pub eg_return_sum: f64,
     /// Generator episodes (one per executed layer).

@@ -937,3 +937,105 @@ fn the_cheaper_test_tree_keeps_a_proposal_only_where_the_cost_model_prefers_it()
     tr.planner.flat_cost = true;
     assert_eq!(midpoint(&mut tr, TestTree::Cheaper), 9.5);
 }
+
+/// A generator that proposes nothing (b = 0: the obstacle stays) and records
+/// its rewards.
+#[derive(Default)]
+struct StillGenerator(Vec<f32>);
+
+impl EnvGenerator for StillGenerator {
+    fn propose(&mut self, _: &[f32], _: ActMode, _: &mut Rng, b: &mut [f32]) {
+        b.fill(0.0);
+    }
+    fn reward(&mut self, r_e: f32, _: bool) {
+        self.0.push(r_e);
+    }
+    fn train(&mut self, _: &mut Rng) -> Result<Stats, TrainError> {
+        Ok(Stats::default())
+    }
+}
+
+/// `Counterfactual` pays a proposal what it changed: with the same seed the
+/// training run is step for step the one `time-cost` makes (the
+/// counterfactual sub-tasks use a copy of the RNG and store nothing), each
+/// reward is the `time-cost` one minus an unperturbed run's, and a proposal
+/// that changes nothing earns exactly 0 with no counterfactual run.
+#[test]
+fn the_counterfactual_generator_reward_pays_only_what_a_proposal_changed() {
+    let run = |reward: GeneratorReward| {
+        let cfg = TrainerConfig {
+            components: Components::EATC,
+            depth: 1,
+            total_env_steps: 3_000,
+            episodes_per_task: 1,
+            generator_reward: reward,
+            ..Default::default()
+        };
+        let mut t = Trainer::new(
+            PointEnv::new(1),
+            GreedyAgent::default(),
+            MidpointPlanner::default(),
+            CountingGenerator::default(),
+            cfg,
+            5,
+        );
+        while !t.done() {
+            t.train_task().unwrap();
+        }
+        let c = t.take_counters();
+        (
+            t.state().env_steps,
+            t.agent.observed,
+            t.generator.rewards,
+            c,
+        )
+    };
+    let (steps_tc, observed_tc, tc, c_tc) = run(GeneratorReward::TimeCost);
+    let (steps_cf, observed_cf, cf, c_cf) = run(GeneratorReward::Counterfactual);
+    assert_eq!((steps_cf, observed_cf), (steps_tc, observed_tc));
+    assert_eq!(tc.len(), cf.len());
+    assert_eq!(c_tc.counterfactual_steps, 0);
+    assert!(c_cf.counterfactual_steps > 0);
+    // the unperturbed run's reward, recovered, is a time-cost reward
+    let mut differ = 0;
+    for ((r_tc, _), (r_cf, _)) in tc.iter().zip(&cf) {
+        let base = r_tc - r_cf;
+        assert!(
+            (-1.0..=0.0).contains(&base) && (-1.0..=1.0).contains(r_cf),
+            "{r_tc} {r_cf}"
+        );
+        differ += usize::from(r_cf.abs() > 1e-6);
+    }
+    assert!(differ > 0, "no proposal changed a sub-task's length");
+    assert!(
+        cf.iter().zip(&tc).any(|((a, _), (b, _))| a != b),
+        "the counterfactual reward equals the time-cost one"
+    );
+
+    let cfg = TrainerConfig {
+        components: Components::EATC,
+        depth: 1,
+        total_env_steps: 1_000,
+        episodes_per_task: 1,
+        generator_reward: GeneratorReward::Counterfactual,
+        ..Default::default()
+    };
+    let mut t = Trainer::new(
+        PointEnv::new(1),
+        GreedyAgent::default(),
+        MidpointPlanner::default(),
+        StillGenerator::default(),
+        cfg,
+        5,
+    );
+    while !t.done() {
+        t.train_task().unwrap();
+    }
+    assert!(!t.generator.0.is_empty());
+    assert!(
+        t.generator.0.iter().all(|&r| r == 0.0),
+        "{:?}",
+        t.generator.0
+    );
+    assert_eq!(t.take_counters().counterfactual_steps, 0);
+}
