@@ -8,6 +8,7 @@
 //! Archiving into an existing archive adds and replaces runs: a sweep run in
 //! parts on different machines is reported as one.
 
+use crate::report::sorted_dirs;
 use anyhow::{bail, Context, Result};
 use flate2::write::GzEncoder;
 use flate2::Compression;
@@ -99,9 +100,9 @@ pub fn archive(
 /// `(method/benchmark/seed-s, folder)` of every run folder under `src`.
 fn run_dirs(src: &Path) -> Result<Vec<(String, std::path::PathBuf)>> {
     let mut out = Vec::new();
-    for m in sorted_subdirs(src)? {
-        for b in sorted_subdirs(&m)? {
-            for s in sorted_subdirs(&b)? {
+    for m in sorted_dirs(src)? {
+        for b in sorted_dirs(&m)? {
+            for s in sorted_dirs(&b)? {
                 let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().to_string());
                 let (Some(mn), Some(bn), Some(sn)) = (name(&m), name(&b), name(&s)) else {
                     continue;
@@ -116,16 +117,6 @@ fn run_dirs(src: &Path) -> Result<Vec<(String, std::path::PathBuf)>> {
         }
     }
     Ok(out)
-}
-
-fn sorted_subdirs(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
-    let mut v: Vec<_> = fs::read_dir(dir)
-        .with_context(|| format!("reading {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_dir())
-        .collect();
-    v.sort();
-    Ok(v)
 }
 
 #[cfg(test)]

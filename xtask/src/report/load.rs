@@ -281,7 +281,8 @@ pub fn file_name(p: &Path) -> String {
         .unwrap_or_default()
 }
 
-pub(super) fn sorted_dirs(p: &Path) -> Result<Vec<PathBuf>> {
+/// The sub-folders of `p`, sorted.
+pub fn sorted_dirs(p: &Path) -> Result<Vec<PathBuf>> {
     let mut v: Vec<PathBuf> = fs::read_dir(p)
         .with_context(|| format!("reading {}", p.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))

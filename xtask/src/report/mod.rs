@@ -16,7 +16,7 @@ mod plot;
 mod stats;
 mod table;
 
-pub use load::{file_name as dir_name, load, RunData};
+pub use load::{file_name as dir_name, load, sorted_dirs, RunData};
 pub use plot::{draw_bars, draw_curves};
 pub use stats::{aggregate_curve_against, CurvePoint, Stat};
 pub use table::{compute_table, fmt_cell, fmt_steps, Table};

@@ -955,6 +955,35 @@ impl EnvGenerator for StillGenerator {
     }
 }
 
+/// A finished EAT-C run of `steps` on the point task with generator `g`
+/// and generator reward `reward` (depth 1, one episode per task, seed 5).
+fn point_run<G: EnvGenerator>(
+    g: G,
+    reward: GeneratorReward,
+    steps: u64,
+) -> Trainer<PointEnv, GreedyAgent, MidpointPlanner, G> {
+    let cfg = TrainerConfig {
+        components: Components::EATC,
+        depth: 1,
+        total_env_steps: steps,
+        episodes_per_task: 1,
+        generator_reward: reward,
+        ..Default::default()
+    };
+    let mut t = Trainer::new(
+        PointEnv::new(1),
+        GreedyAgent::default(),
+        MidpointPlanner::default(),
+        g,
+        cfg,
+        5,
+    );
+    while !t.done() {
+        t.train_task().unwrap();
+    }
+    t
+}
+
 /// `Counterfactual` pays a proposal what it changed: with the same seed the
 /// training run is step for step the one `time-cost` makes (the
 /// counterfactual sub-tasks use a copy of the RNG and store nothing), each
@@ -963,25 +992,7 @@ impl EnvGenerator for StillGenerator {
 #[test]
 fn the_counterfactual_generator_reward_pays_only_what_a_proposal_changed() {
     let run = |reward: GeneratorReward| {
-        let cfg = TrainerConfig {
-            components: Components::EATC,
-            depth: 1,
-            total_env_steps: 3_000,
-            episodes_per_task: 1,
-            generator_reward: reward,
-            ..Default::default()
-        };
-        let mut t = Trainer::new(
-            PointEnv::new(1),
-            GreedyAgent::default(),
-            MidpointPlanner::default(),
-            CountingGenerator::default(),
-            cfg,
-            5,
-        );
-        while !t.done() {
-            t.train_task().unwrap();
-        }
+        let mut t = point_run(CountingGenerator::default(), reward, 3_000);
         let c = t.take_counters();
         (
             t.state().env_steps,
@@ -1012,25 +1023,11 @@ fn the_counterfactual_generator_reward_pays_only_what_a_proposal_changed() {
         "the counterfactual reward equals the time-cost one"
     );
 
-    let cfg = TrainerConfig {
-        components: Components::EATC,
-        depth: 1,
-        total_env_steps: 1_000,
-        episodes_per_task: 1,
-        generator_reward: GeneratorReward::Counterfactual,
-        ..Default::default()
-    };
-    let mut t = Trainer::new(
-        PointEnv::new(1),
-        GreedyAgent::default(),
-        MidpointPlanner::default(),
+    let mut t = point_run(
         StillGenerator::default(),
-        cfg,
-        5,
+        GeneratorReward::Counterfactual,
+        1_000,
     );
-    while !t.done() {
-        t.train_task().unwrap();
-    }
     assert!(!t.generator.0.is_empty());
     assert!(
         t.generator.0.iter().all(|&r| r == 0.0),
