@@ -8,7 +8,10 @@
 //! needs against the unperturbed branch are recorded. Both branches share the
 //! animals' random stream, so the difference is the proposal's alone. The
 //! pending sub-goal is not protected here, so the numbers bound what the
-//! trainer's generator can do from above.
+//! trainer's generator can do from above. A layout's walk stops at the
+//! first state from which the solver cannot finish the task (it never
+//! happens on salad, and rarely when an animal blocks the way), so the
+//! figures count only states that the solver can still finish from.
 //!
 //! Per task it prints, over all visited states: the mean extra steps of the
 //! best proposal (an oracle adversary), of a uniformly drawn proposal (the
