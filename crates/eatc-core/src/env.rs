@@ -164,6 +164,16 @@ pub trait GoalEnv: Env {
     /// Start and target of phase `p` of the current task as known at reset
     /// (`start`, `target` each of the goal dimension).
     fn phase_endpoints(&self, p: usize, start: &mut [f32], target: &mut [f32]);
+    /// Move the current phase's `target` (as [`GoalEnv::phase_endpoints`]
+    /// wrote it) to where the target is now. A phase whose key object moves
+    /// overrides it — the gridworld's hunting deer — so that the agent's goal
+    /// follows the object instead of pointing at the cell it left. The
+    /// trainer and the test protocol call it before the first step of a
+    /// sub-task aimed at the phase target and after every step of it.
+    /// Default: targets stay where `phase_endpoints` put them.
+    fn track_target(&self, target: &mut [f32]) {
+        let _ = target;
+    }
     /// Environment context for the planner (length `spec().context_dim`), e.g.
     /// obstacle parameters.
     fn context(&self, out: &mut [f32]);

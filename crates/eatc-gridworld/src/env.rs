@@ -221,6 +221,17 @@ impl GoalEnv for GridEnv {
         target[1] = t.y as f32;
     }
 
+    /// Hunting's last phase aims at the deer where it stands now: it moves
+    /// (within its leash), and the cell it started on is then empty floor the
+    /// agent can stand on without hunting anything.
+    fn track_target(&self, target: &mut [f32]) {
+        let last = self.kind == TaskKind::Hunting && self.phase() + 1 == self.phases();
+        if let (true, Some(deer)) = (last, self.state.deer) {
+            target[0] = deer.x as f32;
+            target[1] = deer.y as f32;
+        }
+    }
+
     fn context(&self, out: &mut [f32]) {
         let out = &mut out[..CONTEXT_DIM];
         for y in 1..SIZE - 1 {

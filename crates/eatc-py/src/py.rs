@@ -190,6 +190,9 @@ impl PyEnv {
         let mut start = vec![0.0; gd];
         let mut target = vec![0.0; gd];
         env.phase_endpoints(phase.min(phases.saturating_sub(1)), &mut start, &mut target);
+        if phase < phases {
+            env.track_target(&mut target);
+        }
         let d = PyDict::new(py);
         d.set_item("achieved_goal", PyArray1::from_slice(py, &achieved))?;
         d.set_item("desired_goal", PyArray1::from_slice(py, &target))?;

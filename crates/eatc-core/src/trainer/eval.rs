@@ -67,8 +67,9 @@ pub struct EvalEpisode {
     /// For a task of two or more phases whose last phase the episode
     /// reached: `(d₀ − d) / d₀`, where `d₀` is the goal distance from the
     /// last phase's start endpoint (the task's reset state: the pusher's
-    /// object at reset) to its target and `d` that of the achieved goal at
-    /// the end of the episode. 1 = closed completely, 0 = no progress,
+    /// object at reset) to its target where it is at the end of the episode
+    /// (a moving target, [`crate::GoalEnv::track_target`], where it went) and
+    /// `d` that of the achieved goal then. 1 = closed completely, 0 = no progress,
     /// negative = moved away. `None` when the last phase was not reached.
     pub last_phase_closure: Option<f32>,
 }
@@ -92,6 +93,7 @@ fn last_phase_closure<E: crate::GoalEnv + ?Sized>(env: &E) -> Option<f32> {
     let gd = env.spec().goal.flat_dim();
     let (mut start, mut target, mut achieved) = (vec![0.0; gd], vec![0.0; gd], vec![0.0; gd]);
     env.phase_endpoints(phases - 1, &mut start, &mut target);
+    env.track_target(&mut target);
     env.achieved_goal(&mut achieved);
     let d0 = env.goal_distance(&start, &target);
     if d0 <= f32::EPSILON {

@@ -59,6 +59,8 @@ pub struct Subtask<'a> {
     pub goal: &'a [f32],
     /// `goal` is the current phase's target: reached when the environment
     /// advances its phase (a key step may need an action), not by distance.
+    /// The agent's goal then follows the target if it moves
+    /// ([`crate::GoalEnv::track_target`]).
     pub target: bool,
     /// The goal the agent pursues once this sub-task's phase advances (its
     /// target reached, or the key step passed on the way to an interior
@@ -143,7 +145,14 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
         spec.goal.flat_dim(),
         spec.action.flat_dim(),
     );
-    let goal = task.goal;
+    // a phase target follows its key object if that moves
+    // (`GoalEnv::track_target`); `input_goal` is the goal of the input the
+    // agent acts on, `goal` the one after the step
+    let mut goal = task.goal.to_vec();
+    let mut input_goal = goal.clone();
+    if task.target {
+        env.track_target(&mut goal);
+    }
     let id = od + 2 * gd;
     let mut obs = vec![0.0; od];
     let mut achieved = vec![0.0; gd];
@@ -169,8 +178,8 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
         ok_log.push(env.subgoal_reached(&achieved, &achieved));
     }
     // the environment's shaping measures progress toward this sub-task's goal
-    env.pursue((task.pursue && !task.target).then_some(goal));
-    agent_input(&obs, goal, &achieved, &mut input);
+    env.pursue((task.pursue && !task.target).then_some(&goal));
+    agent_input(&obs, &goal, &achieved, &mut input);
     let start_phase = env.phase();
     let mut reward_sum = 0.0;
     let mut result = SubtaskResult {
@@ -190,8 +199,12 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
         let reached_goal = if task.target {
             advanced
         } else {
-            !advanced && env.subgoal_reached(&achieved, goal)
+            !advanced && env.subgoal_reached(&achieved, &goal)
         };
+        input_goal.copy_from_slice(&goal);
+        if task.target && !advanced {
+            env.track_target(&mut goal);
+        }
         reward_sum += out.reward;
         on_step(&*env, reward_sum);
         if let Some(store) = task.learn {
@@ -209,7 +222,7 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 Some(next) if advanced && !out.terminated => Some(next),
                 _ => None,
             };
-            agent_input(&obs, across.unwrap_or(goal), &achieved, &mut next_input);
+            agent_input(&obs, across.unwrap_or(&goal), &achieved, &mut next_input);
             let terminated = out.terminated || (reached_goal && across.is_none());
             let truncated = !terminated && (out.truncated || step == task.budget || advanced);
             let t = Transition {
@@ -219,7 +232,7 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 next_obs: &next_input,
                 terminated,
                 truncated,
-                goal,
+                goal: &input_goal,
             };
             agent.observe(&t);
             sink(&t);
@@ -238,7 +251,7 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 });
             }
         } else {
-            agent_input(&obs, goal, &achieved, &mut input);
+            agent_input(&obs, &goal, &achieved, &mut input);
         }
         if out.terminated || out.truncated || reached_goal || advanced {
             result = SubtaskResult {
