@@ -17,12 +17,6 @@ use eatc_gridworld::{
 /// the view shows that cell occupied).
 struct GoalFollower;
 
-/// Index of `d` in the move actions and the facing one-hot (west, east,
-/// north, south).
-fn dir_index(d: Dir) -> usize {
-    Dir::ALL.iter().position(|x| *x == d).unwrap()
-}
-
 fn toward(dx: f32, dy: f32) -> [Option<Dir>; 2] {
     let h = (dx != 0.0).then_some(if dx > 0.0 { Dir::East } else { Dir::West });
     let v = (dy != 0.0).then_some(if dy > 0.0 { Dir::North } else { Dir::South });
@@ -41,7 +35,9 @@ impl Agent for GoalFollower {
         let (dx, dy) = (diff[0], diff[1]);
         let act = if dx.abs() + dy.abs() == 1.0 {
             let d = toward(dx, dy)[0].unwrap();
-            if facing[dir_index(d)] == 1.0 {
+            // the facing one-hot is indexed by the discriminant, as the
+            // observation writes it
+            if facing[d as usize] == 1.0 {
                 Action::Place
             } else {
                 Action::Move(d)
