@@ -209,3 +209,66 @@ fn an_agent_that_walks_to_its_goal_hunts_the_moving_deer() {
         "the follower hunted the deer in {hunted} of {tries}"
     );
 }
+
+/// [`GoalFollower`], acting on its goal by turns: picking up, then placing.
+#[derive(Default)]
+struct Crafter {
+    turn: bool,
+}
+
+impl Agent for Crafter {
+    fn act(&mut self, input: &[f32], mode: ActMode, rng: &mut Rng, a: &mut [f32]) {
+        GoalFollower.act(input, mode, rng, a);
+        if a[0] == Action::Place.index() as f32 {
+            self.turn = !self.turn;
+            if self.turn {
+                a[0] = Action::PickUp.index() as f32;
+            }
+        }
+    }
+    fn observe(&mut self, _: &Transition<'_>) {}
+    fn train(&mut self, _: usize, _: &mut Rng) -> Result<Stats, TrainError> {
+        Ok(Stats::default())
+    }
+}
+
+#[test]
+fn a_recorded_test_episode_shows_the_deer_s_cell_as_the_hunt_s_goal() {
+    // the frames of the test protocol (`eatc render`) name the goal the
+    // agent pursues: in the hunt, the deer's cell of that frame, not the
+    // cell it started on
+    use eatc_core::testing::{CountingGenerator, MidpointPlanner};
+    use eatc_core::trainer::{Trainer, TrainerConfig};
+    let env = GridEnv::new(TaskKind::Hunting, GridConfig::default()).unwrap();
+    let suite = env.spec().suite;
+    let mut tr = Trainer::new(
+        env,
+        Crafter::default(),
+        MidpointPlanner::default(),
+        CountingGenerator::default(),
+        TrainerConfig::default(),
+        3,
+    );
+    let (mut hunt_frames, mut moved) = (0, 0);
+    for i in 0..20 {
+        let task = suite.task(Split::HeldOutEnv, i);
+        let mut start = None;
+        tr.eval_task_recorded(task, i as u64, &mut |env, s| {
+            if !(s.target && s.phase == 2 && env.phase() == 2) {
+                return;
+            }
+            let Some(deer) = env.state().deer() else {
+                return;
+            };
+            assert_eq!(s.goal, cell(deer), "task {i}, step {}", s.step);
+            let first = *start.get_or_insert(deer);
+            hunt_frames += 1;
+            moved += usize::from(deer != first);
+        })
+        .unwrap();
+    }
+    assert!(
+        hunt_frames >= 50 && moved >= 20,
+        "{hunt_frames} frames of the hunt, {moved} with the deer off its first cell"
+    );
+}

@@ -110,7 +110,8 @@ pub struct TestStep<'a> {
     pub step: usize,
     /// Environment return so far.
     pub ret: f32,
-    /// The sub-goal the agent pursues (the phase target for a key step).
+    /// The sub-goal the agent pursues (the phase target for a key step,
+    /// where the environment has it at this frame: [`crate::GoalEnv::track_target`]).
     pub goal: &'a [f32],
     /// `goal` is the phase's target (a key step), not an interior sub-goal.
     pub target: bool,
@@ -261,12 +262,16 @@ where
             .map(|k| trees.iter().flat_map(|t| t.layer_points(k)).collect())
             .collect();
         if let Some(first) = seq.first() {
+            let mut goal = first.goal.clone();
+            if first.target {
+                self.env.track_target(&mut goal);
+            }
             on_step(
                 &self.env,
                 &TestStep {
                     step: 0,
                     ret: 0.0,
-                    goal: &first.goal,
+                    goal: &goal,
                     target: first.target,
                     phase: first.phase,
                     tree: &tree,
@@ -284,6 +289,9 @@ where
             let b = if item.target { spec.horizon } else { budget };
             let (steps0, ret0) = (ep.steps, ep.ret);
             let mut k = 0;
+            // the goal shown: a phase target where the environment has it
+            // now (a moving target is tracked, as the agent's input is)
+            let mut shown = item.goal.clone();
             let r = super::run_subtask_observed(
                 &mut self.env,
                 &mut self.agent,
@@ -300,12 +308,16 @@ where
                 &mut |_| {},
                 &mut |env, ret| {
                     k += 1;
+                    if item.target {
+                        shown.copy_from_slice(&item.goal);
+                        env.track_target(&mut shown);
+                    }
                     on_step(
                         env,
                         &TestStep {
                             step: steps0 + k,
                             ret: ret0 + ret,
-                            goal: &item.goal,
+                            goal: &shown,
                             target: item.target,
                             phase: item.phase,
                             tree: &tree,
