@@ -526,6 +526,20 @@ impl GoalEnv for PusherEnv {
         target.copy_from_slice(&g);
     }
 
+    /// Phase 0's target is the pre-push point behind the object **where the
+    /// object is now**: the arm often nudges the object on its way, and the
+    /// key step (`on_pushing_side`) and the exploration term are measured
+    /// against the moved object, so the agent's goal follows it. Phase 1's
+    /// target, the goal, does not move.
+    fn track_target(&self, target: &mut [f32]) {
+        if self.ep.phase == 0 {
+            target.copy_from_slice(&crate::push::pre_push_point(
+                self.ep.kin.object,
+                self.ep.task.goal,
+            ));
+        }
+    }
+
     /// All n obstacles' θ, normalised (x, y ÷ 0.5; w, h ÷ 0.3), in index order.
     fn context(&self, out: &mut [f32]) {
         for (o, t) in out.chunks_exact_mut(4).zip(&self.ep.theta) {

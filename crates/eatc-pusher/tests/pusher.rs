@@ -647,6 +647,40 @@ fn key_step_requires_the_pushing_side() {
 }
 
 #[test]
+fn the_key_step_s_target_follows_a_nudged_object() {
+    // robot at the origin, the object above it, the goal to its left:
+    // driving up arrives on the wrong side and then shoves the object
+    // upward, still in phase 0; the phase target the agent is given must be
+    // the pre-push point behind the object where it is now
+    let mut env = PusherEnv::new(PusherConfig {
+        n_obstacles: 0,
+        ..small(4)
+    })
+    .unwrap();
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    let mut rng = rng_from_seed(0);
+    env.reset(task(0, 0), &mut rng, &mut obs);
+    let goal = [-0.3, 0.22];
+    let p = [0.0, 0.0, 0.0, 0.22, goal[0], goal[1]];
+    assert_eq!(env.set_task_params(&p), Perturbation::Accepted);
+    let (mut start, mut at_reset) = ([0.0; 2], [0.0; 2]);
+    env.phase_endpoints(0, &mut start, &mut at_reset);
+    let mut tracked = at_reset;
+    env.track_target(&mut tracked);
+    assert_eq!(tracked, at_reset, "nothing moved yet");
+    for _ in 0..60 {
+        env.step(&[0.0, 1.0, 0.0, 0.0, 0.0, 0.0], &mut rng, &mut obs);
+    }
+    assert_eq!(env.phase(), 0, "the wrong side is no key step");
+    let object = env.robot_state().object;
+    assert!(object[1] > 0.22 + 0.02, "the object was shoved: {object:?}");
+    env.track_target(&mut tracked);
+    assert_eq!(tracked, pre_push_point(object, goal));
+    let moved = ((tracked[0] - at_reset[0]).powi(2) + (tracked[1] - at_reset[1]).powi(2)).sqrt();
+    assert!(moved > 0.02, "the target moved {moved} m with the object");
+}
+
+#[test]
 fn scripted_pusher_solves_tasks_among_obstacles() {
     // 24 fixed training tasks with the default 6 obstacles (8 environments × 3)
     let mut env = PusherEnv::new(PusherConfig {

@@ -261,23 +261,6 @@ where
         let tree: Vec<Vec<Vec<f32>>> = (0..=depth)
             .map(|k| trees.iter().flat_map(|t| t.layer_points(k)).collect())
             .collect();
-        if let Some(first) = seq.first() {
-            let mut goal = first.goal.clone();
-            if first.target {
-                self.env.track_target(&mut goal);
-            }
-            on_step(
-                &self.env,
-                &TestStep {
-                    step: 0,
-                    ret: 0.0,
-                    goal: &goal,
-                    target: first.target,
-                    phase: first.phase,
-                    tree: &tree,
-                },
-            );
-        }
         for item in &seq {
             if self.env.phase() > item.phase {
                 continue; // the phase is done: its remaining sub-goals are moot
@@ -290,8 +273,25 @@ where
             let (steps0, ret0) = (ep.steps, ep.ret);
             let mut k = 0;
             // the goal shown: a phase target where the environment has it
-            // now (a moving target is tracked, as the agent's input is)
+            // now (a moving target is tracked, as the agent's input is, and
+            // keeps its last tracked place once the phase advances)
             let mut shown = item.goal.clone();
+            if item.target {
+                self.env.track_target(&mut shown);
+            }
+            if steps0 == 0 {
+                on_step(
+                    &self.env,
+                    &TestStep {
+                        step: 0,
+                        ret: 0.0,
+                        goal: &shown,
+                        target: item.target,
+                        phase: item.phase,
+                        tree: &tree,
+                    },
+                );
+            }
             let r = super::run_subtask_observed(
                 &mut self.env,
                 &mut self.agent,
@@ -308,8 +308,7 @@ where
                 &mut |_| {},
                 &mut |env, ret| {
                     k += 1;
-                    if item.target {
-                        shown.copy_from_slice(&item.goal);
+                    if item.target && env.phase() == item.phase {
                         env.track_target(&mut shown);
                     }
                     on_step(
