@@ -611,27 +611,36 @@ fn phase_on_arrival(env: &mut PusherEnv, dir: [f32; 2]) -> usize {
     panic!("the end effector never reached the object");
 }
 
-#[test]
-fn key_step_requires_the_pushing_side() {
-    let mut env = PusherEnv::new(PusherConfig {
+/// An obstacle-free pusher reset with the robot at the origin (arm along +y,
+/// end effector at y = 0.125), the object above it at y = 0.22 and the goal
+/// at `goal`.
+fn object_above_the_robot(env: &mut PusherEnv, goal: [f32; 2]) {
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    env.reset(task(0, 0), &mut rng_from_seed(0), &mut obs);
+    let p = [0.0, 0.0, 0.0, 0.22, goal[0], goal[1]];
+    assert_eq!(
+        env.set_task_params(&p),
+        Perturbation::Accepted,
+        "goal {goal:?}"
+    );
+    assert_eq!(env.phase(), 0);
+}
+
+fn obstacle_free() -> PusherEnv {
+    PusherEnv::new(PusherConfig {
         n_obstacles: 0,
         ..small(4)
     })
-    .unwrap();
-    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
-    let mut rng = rng_from_seed(0);
-    // robot at the origin, arm along +y (end effector at y = 0.125), the
-    // object above it: arriving from below is the pushing side for a goal
-    // above the object, the wrong side for a goal to its left or below it
+    .unwrap()
+}
+
+#[test]
+fn key_step_requires_the_pushing_side() {
+    let mut env = obstacle_free();
+    // arriving from below is the pushing side for a goal above the object,
+    // the wrong side for a goal to its left or below it
     for (goal, want) in [([0.0, 0.4], 1), ([-0.3, 0.22], 0), ([0.25, 0.25], 0)] {
-        env.reset(task(0, 0), &mut rng, &mut obs);
-        let p = [0.0, 0.0, 0.0, 0.22, goal[0], goal[1]];
-        assert_eq!(
-            env.set_task_params(&p),
-            Perturbation::Accepted,
-            "goal {goal:?}"
-        );
-        assert_eq!(env.phase(), 0);
+        object_above_the_robot(&mut env, goal);
         assert_eq!(
             phase_on_arrival(&mut env, [0.0, 1.0]),
             want,
@@ -652,17 +661,11 @@ fn the_key_step_s_target_follows_a_nudged_object() {
     // driving up arrives on the wrong side and then shoves the object
     // upward, still in phase 0; the phase target the agent is given must be
     // the pre-push point behind the object where it is now
-    let mut env = PusherEnv::new(PusherConfig {
-        n_obstacles: 0,
-        ..small(4)
-    })
-    .unwrap();
+    let mut env = obstacle_free();
+    let goal = [-0.3, 0.22];
+    object_above_the_robot(&mut env, goal);
     let mut obs = vec![0.0; env.spec().observation.flat_dim()];
     let mut rng = rng_from_seed(0);
-    env.reset(task(0, 0), &mut rng, &mut obs);
-    let goal = [-0.3, 0.22];
-    let p = [0.0, 0.0, 0.0, 0.22, goal[0], goal[1]];
-    assert_eq!(env.set_task_params(&p), Perturbation::Accepted);
     let (mut start, mut at_reset) = ([0.0; 2], [0.0; 2]);
     env.phase_endpoints(0, &mut start, &mut at_reset);
     let mut tracked = at_reset;
