@@ -121,7 +121,7 @@ fn hunt(
             pursue: false,
         },
         &mut |_| {},
-        &mut |env, _| {
+        &mut |env, _, _| {
             if let Some(d) = env.state().deer() {
                 deer.push(cell(d));
             }

@@ -272,14 +272,13 @@ where
             let b = if item.target { spec.horizon } else { budget };
             let (steps0, ret0) = (ep.steps, ep.ret);
             let mut k = 0;
-            // the goal shown: a phase target where the environment has it
-            // now (a moving target is tracked, as the agent's input is, and
-            // keeps its last tracked place once the phase advances)
-            let mut shown = item.goal.clone();
-            if item.target {
-                self.env.track_target(&mut shown);
-            }
             if steps0 == 0 {
+                // the start frame shows the goal as the sub-task's first
+                // input holds it (a phase target where it is now)
+                let mut shown = item.goal.clone();
+                if item.target {
+                    self.env.track_target(&mut shown);
+                }
                 on_step(
                     &self.env,
                     &TestStep {
@@ -306,17 +305,14 @@ where
                     pursue: self.cfg.subgoal_shaping,
                 },
                 &mut |_| {},
-                &mut |env, ret| {
+                &mut |env, ret, goal| {
                     k += 1;
-                    if item.target && env.phase() == item.phase {
-                        env.track_target(&mut shown);
-                    }
                     on_step(
                         env,
                         &TestStep {
                             step: steps0 + k,
                             ret: ret0 + ret,
-                            goal: &shown,
+                            goal,
                             target: item.target,
                             phase: item.phase,
                             tree: &tree,

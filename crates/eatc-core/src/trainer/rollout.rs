@@ -125,19 +125,22 @@ pub fn run_subtask<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     task: &Subtask<'_>,
     sink: &mut dyn FnMut(&Transition<'_>),
 ) -> SubtaskResult {
-    run_subtask_observed(env, agent, rng, task, sink, &mut |_, _| {})
+    run_subtask_observed(env, agent, rng, task, sink, &mut |_, _, _| {})
 }
 
 /// [`run_subtask`] that also shows the environment to `on_step` after every
-/// step, with the environment reward of the sub-task so far (for recording
-/// an episode; it must not change the environment).
+/// step, with the environment reward of the sub-task so far and the goal
+/// the agent pursues next (a phase target tracked as
+/// [`crate::GoalEnv::track_target`] moves it, kept where it was last
+/// tracked once the phase advances) — for recording an episode; it must
+/// not change the environment.
 pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     env: &mut E,
     agent: &mut A,
     rng: &mut Rng,
     task: &Subtask<'_>,
     sink: &mut dyn FnMut(&Transition<'_>),
-    on_step: &mut dyn FnMut(&E, f32),
+    on_step: &mut dyn FnMut(&E, f32, &[f32]),
 ) -> SubtaskResult {
     let spec = env.spec();
     let (od, gd, ad) = (
@@ -206,7 +209,7 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             env.track_target(&mut goal);
         }
         reward_sum += out.reward;
-        on_step(&*env, reward_sum);
+        on_step(&*env, reward_sum, &goal);
         if let Some(store) = task.learn {
             let paid = env.subgoal_reward(store.subgoal_reward.paid_layer(task.layer));
             let bonus = match (reached_goal, out.success) {
