@@ -4,7 +4,8 @@
 Each generator update is one generator episode (one executed layer) and logs `eg/steps` (its
 proposals) and `eg/mean_reward`. Under `time-cost` and `completion` every reward is <= 0, so an
 episode whose mean is exactly 0 is one in which no proposal earned anything: the agent completed
-none of the sub-tasks the proposals perturbed. The metrics log the last update of each logging
+none of the sub-tasks the proposals perturbed (under `counterfactual` an exact 0 also means no
+proposal changed what the agent did). The metrics log the last update of each logging
 window, so these are a sample of the updates. For each quarter of the run this prints the share of
 the sampled updates' proposals that were in such silent episodes (a lower bound on the share of
 proposals that earned nothing), then the generator's Gaussian entropy at the start and the end and
@@ -43,12 +44,12 @@ def main():
             total = max(total, step)
         if not updates:
             continue
-        quarters = []
-        for q in range(4):
-            lo, hi = q * total / 4, (q + 1) * total / 4
-            n = sum(s for t, s, _, _ in updates if lo <= t < hi or (q == 3 and t == hi))
-            z = sum(s for t, s, zero, _ in updates if zero and (lo <= t < hi or (q == 3 and t == hi)))
-            quarters.append(f"{100 * z / n:.0f}" if n else "—")
+        proposals, silent = [0.0] * 4, [0.0] * 4
+        for t, s, zero, _ in updates:
+            q = min(3, int(4 * t / total)) if total else 0  # the run's last step is in the 4th
+            proposals[q] += s
+            silent[q] += s if zero else 0.0
+        quarters = [f"{100 * z / n:.0f}" if n else "—" for n, z in zip(proposals, silent)]
         late = [a for t, a in probes if t >= total / 2]
         adv = f"{sum(late) / len(late):+.3f}" if late else "—"
         ents = [e for _, _, _, e in updates if e is not None]
