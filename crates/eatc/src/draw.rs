@@ -52,7 +52,7 @@ impl Format {
             Some("svg") => Ok(Format::Svg),
             Some("gif") => Ok(Format::Gif),
             _ => bail!(
-                "cannot tell the image format of `{}`: use a file name ending in .png, .svg or .gif",
+                "cannot tell the image format of `{}`: use a file name ending in .png, .svg or .gif (or .jsonl for a test episode's trace)",
                 path.display()
             ),
         }

@@ -103,12 +103,16 @@ struct RenderArgs {
     /// With a run folder and `--out FILE.gif`: animate test episode N of
     /// the trained agent (the test protocol's episode N on the held-out
     /// environments, deterministic): the agent, the sub-goal tree and the
-    /// sub-goal it pursues, one frame per step.
+    /// sub-goal it pursues, one frame per step. With `--out FILE.jsonl`:
+    /// the same frames as data, one JSON object per line (step, return,
+    /// phases, the sub-goal pursued, the achieved goal and its distance to
+    /// the phase's target), nothing drawn.
     #[arg(long, requires = "run", conflicts_with = "layer")]
     episode: Option<usize>,
     #[command(flatten)]
     env: EnvArgs,
-    /// Output file; the extension (.png, .svg or .gif) selects the format.
+    /// Output file; the extension (.png, .svg, .gif, or .jsonl for a test
+    /// episode's trace) selects the format.
     #[arg(long)]
     out: PathBuf,
     /// Image width in pixels.
@@ -391,7 +395,7 @@ fn render_episode(args: &RenderArgs, run: &std::path::Path, episode: usize) -> R
         wiring::Job::Record {
             dir: &dir,
             episode,
-            frames: &mut frames,
+            frames: wiring::Recording::Scenes(&mut frames),
         },
     )?
     else {
@@ -409,7 +413,58 @@ fn render_episode(args: &RenderArgs, run: &std::path::Path, episode: usize) -> R
     Ok(())
 }
 
+/// Write the trained agent's test episode `episode` of the run folder `run`
+/// as one JSON line per frame ([`wiring::TraceRow`]).
+fn trace_episode(args: &RenderArgs, run: &std::path::Path, episode: usize) -> Result<()> {
+    let dir = run_dir::RunDir::open(run)?;
+    let cfg = resume::read_config(&dir)?;
+    let mut rows = Vec::new();
+    let wiring::Outcome::Recorded(ep) = wiring::run(
+        &cfg,
+        wiring::Job::Record {
+            dir: &dir,
+            episode,
+            frames: wiring::Recording::Trace(&mut rows),
+        },
+    )?
+    else {
+        unreachable!("a recording job")
+    };
+    let mut text = String::new();
+    for r in &rows {
+        text.push_str(&serde_json::to_string(r).context("serialising a trace row")?);
+        text.push('\n');
+    }
+    std::fs::write(&args.out, text).with_context(|| format!("writing {}", args.out.display()))?;
+    println!(
+        "wrote {} ({} frames; test episode {episode}: {}, {} steps, return {:.2})",
+        args.out.display(),
+        rows.len(),
+        if ep.success { "solved" } else { "not solved" },
+        ep.steps,
+        ep.ret
+    );
+    Ok(())
+}
+
+/// `path` names a trace (`.jsonl`), not an image.
+fn is_trace(path: &std::path::Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("jsonl"))
+}
+
 fn render(args: &RenderArgs) -> Result<()> {
+    if is_trace(&args.out) {
+        return match (&args.run, args.episode) {
+            (Some(run), Some(n)) => trace_episode(args, run, n),
+            _ => bail!(
+                "--out {}: a .jsonl trace records a trained agent's test episode: give a run \
+                 folder and `--episode N`",
+                args.out.display()
+            ),
+        };
+    }
     draw::Format::of(&args.out)?;
     if args.width > draw::MAX_WIDTH {
         bail!("--width {}: at most {} pixels", args.width, draw::MAX_WIDTH);

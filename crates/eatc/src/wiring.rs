@@ -42,15 +42,54 @@ pub enum Job<'a> {
     },
     /// Load the checkpoint at `dir` and record test episode `episode` of the
     /// held-out environments (the test protocol's episode of that index at
-    /// `trainer.eval_tasks` tasks): one scene per frame into `frames`.
+    /// `trainer.eval_tasks` tasks): one entry per frame into `frames`.
     Record {
         /// The run folder.
         dir: &'a RunDir,
         /// The test episode's index.
         episode: usize,
         /// The frames: the start state, then one per environment step.
-        frames: &'a mut Vec<eatc_core::Scene>,
+        frames: Recording<'a>,
     },
+}
+
+/// What [`Job::Record`] collects at every frame of the test episode.
+pub enum Recording<'a> {
+    /// The scene drawn (for an animation).
+    Scenes(&'a mut Vec<Scene>),
+    /// The frame as data ([`TraceRow`]), nothing drawn.
+    Trace(&'a mut Vec<TraceRow>),
+}
+
+/// One frame of a recorded test episode as data: what `eatc render RUN
+/// --episode N --out FILE.jsonl` writes, one JSON object per line.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TraceRow {
+    /// Environment steps so far (0: the start state).
+    pub step: usize,
+    /// Environment return so far (without sub-goal rewards).
+    pub ret: f32,
+    /// The environment's phase: key steps completed.
+    pub env_phase: usize,
+    /// The phase of the sub-goal the agent pursues.
+    pub phase: usize,
+    /// That sub-goal is the phase's target (the key step).
+    pub target: bool,
+    /// The sub-goal pursued, in goal-space units (a phase target where the
+    /// environment has it at this frame).
+    pub goal: Vec<f32>,
+    /// The achieved goal ([`eatc_core::GoalEnv::achieved_goal`]: the pusher's
+    /// end effector in phase 0 and its object afterwards).
+    pub achieved: Vec<f32>,
+    /// The phase's target where the environment has it at this frame
+    /// ([`eatc_core::GoalEnv::track_target`]) and the achieved goal's
+    /// distance to it ([`eatc_core::GoalEnv::goal_distance`]).
+    pub phase_target: Vec<f32>,
+    /// [`TraceRow::achieved`]'s distance to [`TraceRow::phase_target`].
+    pub target_distance: f32,
+    /// The environment's observation ([`eatc_core::Env::observe`]; the
+    /// sub-goal the agent is given is [`TraceRow::goal`]).
+    pub obs: Vec<f32>,
 }
 
 /// The result of a job.
@@ -344,15 +383,15 @@ where
 }
 
 /// Load the checkpoint `ck` into `tr` and run test episode `episode` of the
-/// held-out environments through the test protocol, drawing every frame:
-/// the agent, every layer of the sub-goal tree and the sub-goal it pursues
-/// (the last overlay path, a single point). The generator does not act at
-/// test time, so no changes of it are drawn.
+/// held-out environments through the test protocol, drawing every frame
+/// (the agent, every layer of the sub-goal tree and the sub-goal it pursues:
+/// the last overlay path, a single point) or tracing it as data. The
+/// generator does not act at test time, so no changes of it are drawn.
 fn record<E, A, G>(
     mut tr: Trainer<E, A, PathPlanner, G>,
     ck: &std::path::Path,
     episode: usize,
-    frames: &mut Vec<Scene>,
+    mut frames: Recording<'_>,
 ) -> Result<Outcome>
 where
     E: Perturbable + Restore + Render,
@@ -374,6 +413,13 @@ where
     let task = suite.task(Split::HeldOutEnv, episode * n / m);
     let ep = tr
         .eval_task_recorded(task, episode as u64, &mut |env, s| {
+            let frames = match &mut frames {
+                Recording::Scenes(f) => f,
+                Recording::Trace(rows) => {
+                    rows.push(trace_row(env, s));
+                    return;
+                }
+            };
             let mut paths = s.tree.to_vec();
             paths.push(vec![s.goal.to_vec()]);
             let mut scene = env.render(&Overlay {
@@ -395,6 +441,40 @@ where
         })
         .map_err(|e| anyhow!("the test episode failed: {e}"))?;
     Ok(Outcome::Recorded(ep))
+}
+
+/// The frame `s` of `env` as a [`TraceRow`].
+fn trace_row<E: eatc_core::GoalEnv + ?Sized>(
+    env: &E,
+    s: &eatc_core::trainer::TestStep<'_>,
+) -> TraceRow {
+    let gd = env.spec().goal.flat_dim();
+    let mut achieved = vec![0.0; gd];
+    env.achieved_goal(&mut achieved);
+    let env_phase = env.phase();
+    let mut phase_target = vec![0.0; gd];
+    let target_distance = if env_phase < env.phases() {
+        let mut start = vec![0.0; gd];
+        env.phase_endpoints(env_phase, &mut start, &mut phase_target);
+        env.track_target(&mut phase_target);
+        env.goal_distance(&achieved, &phase_target)
+    } else {
+        0.0
+    };
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    env.observe(&mut obs);
+    TraceRow {
+        obs,
+        step: s.step,
+        ret: s.ret,
+        env_phase,
+        phase: s.phase,
+        target: s.target,
+        goal: s.goal.to_vec(),
+        achieved,
+        phase_target,
+        target_distance,
+    }
 }
 
 #[cfg(test)]

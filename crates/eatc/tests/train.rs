@@ -106,6 +106,58 @@ fn test_episode_animates(dir: &Path) {
     );
 }
 
+/// `eatc render RUN_DIR --episode 0 --out F.jsonl` writes the same test
+/// episode as data: one JSON object per frame, steps 0..=S in order, the
+/// environment's phase never falling, the observation at its full size, the
+/// last row's phase saying whether the episode solved the task, the same
+/// bytes when written again; a trace without `--episode` is an error.
+fn test_episode_traces(dir: &Path, obs_dim: usize, phases: u64) {
+    let jsonl = dir.with_extension("jsonl");
+    let write = || {
+        let out = run(eatc().args([
+            "render",
+            &dir.display().to_string(),
+            "--episode",
+            "0",
+            "--out",
+            &jsonl.display().to_string(),
+        ]));
+        let said = String::from_utf8_lossy(&out.stdout).to_string();
+        (said, std::fs::read_to_string(&jsonl).unwrap())
+    };
+    let (said, text) = write();
+    let rows: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(rows.len() > 1, "{said}");
+    assert!(said.contains(&format!("({} frames;", rows.len())), "{said}");
+    let mut phase = 0;
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r["step"].as_u64(), Some(i as u64), "row {i}: {r}");
+        let p = r["env_phase"].as_u64().unwrap();
+        assert!(
+            p >= phase && p <= phases,
+            "row {i}: phase {p} after {phase}"
+        );
+        phase = p;
+        assert_eq!(r["obs"].as_array().unwrap().len(), obs_dim, "row {i}");
+        assert!(r["target_distance"].as_f64().unwrap() >= 0.0, "row {i}");
+    }
+    assert_eq!(phase == phases, said.contains(": solved"), "{said}");
+    assert_eq!(write().1, text, "a second trace differs");
+    let out = eatc()
+        .args(["render", &dir.display().to_string()])
+        .args(["--out", &jsonl.display().to_string()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--episode N"),
+        "{err}"
+    );
+}
+
 /// An evaluation row (the others are training-statistics rows).
 fn is_eval(row: &serde_json::Map<String, Value>) -> bool {
     row.contains_key("charts/success_heldout_env")
@@ -448,6 +500,14 @@ fn every_benchmark_trains_at_the_smoke_preset_with_every_method() {
             );
             if method == "eatc" {
                 test_episode_animates(&dir);
+                // (observation size, key steps) of the registered
+                // environment, as `eatc envs` lists them
+                let (obs_dim, phases) = match env {
+                    "pusher" => (61, 2),
+                    "arm" => (43, 1),
+                    _ => (338, 2),
+                };
+                test_episode_traces(&dir, obs_dim, phases);
             }
             if method == "sac" && env == "arm" {
                 // a flat method has no tree to test with another depth
