@@ -217,6 +217,7 @@ where
                     &mut self.agent,
                     &mut self.state.rng,
                     &Subtask {
+                        sample: false,
                         goal: &target,
                         target: true,
                         next_goal: None,

@@ -330,6 +330,7 @@ where
                 low,
                 rng,
                 &Subtask {
+                    sample: false,
                     goal: &g,
                     target: aim_target,
                     next_goal: None,

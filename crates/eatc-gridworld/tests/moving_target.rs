@@ -112,6 +112,7 @@ fn hunt(
         agent,
         rng,
         &Subtask {
+            sample: false,
             goal: &target,
             target: true,
             next_goal: None,

@@ -88,6 +88,7 @@ fn run_with(
         &mut agent,
         rng,
         &Subtask {
+            sample: false,
             goal,
             target: false,
             next_goal: None,

@@ -211,6 +211,21 @@ struct EvalArgs {
     /// with a planner only.
     #[arg(long, value_parser = parse_test_tree)]
     tree: Option<eatc_core::trainer::TestTree>,
+    /// How the agent acts: `mean` (its deterministic action, the paper's
+    /// protocol; default) or `sample` (sampled as in training, nothing
+    /// stored: a diagnostic of what the stochastic policy solves where its
+    /// mean stalls). Methods evaluated by the EAT-C trainer's test protocol
+    /// only (not hrl, ecological or poet).
+    #[arg(long, value_parser = parse_test_actions)]
+    actions: Option<eatc_core::trainer::TestActions>,
+}
+
+fn parse_test_actions(s: &str) -> Result<eatc_core::trainer::TestActions, String> {
+    use eatc_core::trainer::TestActions;
+    [TestActions::Mean, TestActions::Sample]
+        .into_iter()
+        .find(|t| t.name() == s)
+        .ok_or_else(|| format!("unknown test actions `{s}`: `mean` or `sample`"))
 }
 
 fn parse_test_tree(s: &str) -> Result<eatc_core::trainer::TestTree, String> {
@@ -707,6 +722,19 @@ fn eval_cmd(args: &EvalArgs) -> Result<()> {
             );
         }
         cfg.trainer.test_tree = tree;
+    }
+    if let Some(actions) = args.actions {
+        use eatc_baselines::Method;
+        let method = cfg.trainer.method();
+        if matches!(method, Method::Hrl | Method::Ecological | Method::Poet) {
+            anyhow::bail!(
+                "--actions {}: method `{method}` of {} evaluates with its own protocol, \
+                 which always takes the deterministic action",
+                actions.name(),
+                args.run.display()
+            );
+        }
+        cfg.trainer.test_actions = actions;
     }
     let wiring::Outcome::Evaluated(report) =
         wiring::run(&cfg, wiring::Job::Eval { dir: &dir, tasks })?

@@ -148,6 +148,30 @@ impl TestTree {
     }
 }
 
+/// How the test protocol's agent acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TestActions {
+    /// The policy's deterministic action (SAC: the squashed mean), the
+    /// paper's protocol. Default.
+    #[default]
+    Mean,
+    /// Actions sampled from the policy as in training
+    /// ([`crate::ActMode::Explore`]), nothing stored: a diagnostic that shows
+    /// what the stochastic policy solves where its mean stalls.
+    Sample,
+}
+
+impl TestActions {
+    /// The config spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            TestActions::Mean => "mean",
+            TestActions::Sample => "sample",
+        }
+    }
+}
+
 /// Which layers of the sub-goal tree one training episode runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -228,6 +252,9 @@ pub struct TrainerConfig {
     /// The test protocol's tree. Default `planner`.
     #[serde(default)]
     pub test_tree: TestTree,
+    /// How the test protocol's agent acts. Default `mean`.
+    #[serde(default)]
+    pub test_actions: TestActions,
     /// Which layers a training episode runs. Default `all`.
     #[serde(default)]
     pub layers: LayerSchedule,
@@ -261,6 +288,7 @@ impl Default for TrainerConfig {
             generator_reward: GeneratorReward::TimeCost,
             hindsight: 0,
             test_tree: TestTree::Planner,
+            test_actions: TestActions::Mean,
             layers: LayerSchedule::All,
             subgoal_shaping: true,
             subgoal_reward: SubgoalReward::Constant,

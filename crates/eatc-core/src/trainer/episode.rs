@@ -102,6 +102,7 @@ where
             &mut Unlearning(&mut self.agent),
             &mut rng,
             &super::Subtask {
+                sample: false,
                 goal: &item.goal,
                 target: item.target,
                 next_goal: None,
@@ -377,6 +378,7 @@ where
                 .map(|next| next.goal.as_slice());
             let storage = self.cfg.storage();
             let r = self.run_subtask(&super::Subtask {
+                sample: false,
                 goal: &item.goal,
                 target: item.target,
                 next_goal,

@@ -296,6 +296,7 @@ where
                 &mut self.agent,
                 &mut self.state.rng,
                 &super::Subtask {
+                    sample: self.cfg.test_actions == super::TestActions::Sample,
                     goal: &item.goal,
                     target: item.target,
                     next_goal: None,

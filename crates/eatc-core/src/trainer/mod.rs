@@ -30,7 +30,7 @@ mod teacher;
 mod tests;
 
 pub use config::{
-    Components, GeneratorReward, LayerSchedule, SubgoalReward, TestTree, TrainerConfig,
+    Components, GeneratorReward, LayerSchedule, SubgoalReward, TestActions, TestTree, TrainerConfig,
 };
 pub use eval::{eval_rng, evaluate_with, EvalEpisode, EvalReport, SplitReport, TestStep};
 pub use rollout::{

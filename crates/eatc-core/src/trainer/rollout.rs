@@ -76,8 +76,11 @@ pub struct Subtask<'a> {
     /// [`super::SubgoalReward::Constant`]).
     pub layer: usize,
     /// `Some`: explore and store transitions this way; `None`: deterministic
-    /// actions, nothing stored (evaluation).
+    /// actions (unless `sample`), nothing stored (evaluation).
     pub learn: Option<Storage>,
+    /// With `learn: None`, sample the agent's actions ([`ActMode::Explore`])
+    /// instead of taking its deterministic ones ([`super::TestActions::Sample`]).
+    pub sample: bool,
     /// Tell the environment that `goal` is what the agent pursues
     /// ([`crate::GoalEnv::pursue`]), so that its shaping measures progress
     /// toward an interior sub-goal; with `false` (or for a phase target) the
@@ -162,7 +165,7 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     let mut input = vec![0.0; id];
     let mut next_input = vec![0.0; id];
     let mut action = vec![0.0; ad];
-    let mode = if task.learn.is_some() {
+    let mode = if task.learn.is_some() || task.sample {
         ActMode::Explore
     } else {
         ActMode::Deterministic
@@ -383,6 +386,7 @@ pub fn flat_episode<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             env.phase_endpoints(p, &mut start, &mut target);
         }
         let task = Subtask {
+            sample: false,
             goal: &target,
             target: true,
             next_goal: has_next.then_some(next.as_slice()),

@@ -1036,3 +1036,72 @@ fn the_counterfactual_generator_reward_pays_only_what_a_proposal_changed() {
     );
     assert_eq!(t.take_counters().counterfactual_steps, 0);
 }
+
+/// [`GreedyAgent`]'s actions, counting the modes it is asked to act in.
+#[derive(Default)]
+struct ModeCounter {
+    greedy: GreedyAgent,
+    deterministic: usize,
+    explore: usize,
+}
+
+impl Agent for ModeCounter {
+    fn act(&mut self, input: &[f32], mode: ActMode, rng: &mut Rng, a: &mut [f32]) {
+        match mode {
+            ActMode::Deterministic => self.deterministic += 1,
+            ActMode::Explore => self.explore += 1,
+        }
+        self.greedy.act(input, mode, rng, a);
+    }
+    fn observe(&mut self, t: &Transition<'_>) {
+        self.greedy.observe(t);
+    }
+    fn train(&mut self, steps: usize, rng: &mut Rng) -> Result<Stats, TrainError> {
+        self.greedy.train(steps, rng)
+    }
+}
+
+#[test]
+fn sampled_test_actions_ask_the_agent_to_explore_and_store_nothing() {
+    for (actions, sampled) in [(TestActions::Mean, false), (TestActions::Sample, true)] {
+        let cfg = TrainerConfig {
+            components: Components::EATC,
+            depth: 2,
+            test_actions: actions,
+            ..Default::default()
+        };
+        let mut tr = Trainer::new(
+            PointEnv::new(1),
+            ModeCounter::default(),
+            MidpointPlanner::default(),
+            CountingGenerator::default(),
+            cfg,
+            5,
+        );
+        let report = tr.evaluate(3).unwrap();
+        assert!(report.heldout_env.mean_steps > 0.0);
+        let a = &tr.agent;
+        assert!(a.deterministic + a.explore > 0);
+        assert_eq!(
+            a.explore > 0,
+            sampled,
+            "{actions:?}: {} explore calls",
+            a.explore
+        );
+        assert_eq!(
+            a.deterministic > 0,
+            !sampled,
+            "{actions:?}: {} deterministic calls",
+            a.deterministic
+        );
+        assert_eq!(
+            a.greedy.observed, 0,
+            "{actions:?}: evaluation stored transitions"
+        );
+        assert_eq!(
+            tr.env_steps(),
+            0,
+            "{actions:?}: evaluation counted env steps"
+        );
+    }
+}
