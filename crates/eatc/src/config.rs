@@ -281,13 +281,17 @@ impl Default for RunSection {
 /// with the paper's values (docs/DECISIONS.md, docs/RESULTS.md).
 pub const PUSHER_TARGET_ENTROPY: f32 = 0.0;
 
-/// The pusher's shaping scale (`pusher.exploration_scale`): the paper's 8.0
-/// of hierarchical RL, value disagreement and Ecological RL, for every
-/// method, where the pusher crate keeps the paper's 0.3 of EAT-C, ALP-GMM and
-/// POET. At 0.3 the potential-based term pays ≈ 2 for a whole push against
-/// 150 at the goal and flat SAC closed 2–7 % of the object's distance to the
-/// goal after the key step; at 8, 10–36 %.
-pub const PUSHER_EXPLORATION_SCALE: f32 = 8.0;
+/// The pusher's shaping scale (`pusher.exploration_scale`), for every method,
+/// where the pusher crate keeps the paper's 0.3 of EAT-C, ALP-GMM and POET.
+/// At 0.3 the potential-based term pays ≈ 2 for a whole push against 150 at
+/// the goal and flat SAC closed 2–7 % of the object's distance to the goal
+/// after the key step; at 8 (the paper's value for hierarchical RL, value
+/// disagreement and Ecological RL) 10–36 %, but no method left the floor in
+/// 1M steps: the policies' mean actions stood still behind the object after
+/// the key step. At 24 flat SAC reached 3.3 / 50.0 / 16.7 % success on new
+/// environments at 300k steps (seeds 0–2), where at 8 its three seeds never
+/// passed 6.7 % in 1M (docs/DECISIONS.md "Pusher exploration").
+pub const PUSHER_EXPLORATION_SCALE: f32 = 24.0;
 
 /// The gridworld agent's bound on its critics' soft targets
 /// (`discrete_sac.critic_target_bound`): the largest return of the scaled
