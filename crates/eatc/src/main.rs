@@ -400,65 +400,63 @@ fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
-/// Animate the trained agent's test episode `episode` of the run folder `run`.
-fn render_episode(args: &RenderArgs, run: &std::path::Path, episode: usize) -> Result<()> {
+/// Run test episode `episode` of the run folder `run` through the test
+/// protocol, collecting its frames into `frames`.
+fn record_episode(
+    run: &std::path::Path,
+    episode: usize,
+    frames: wiring::Recording<'_>,
+) -> Result<eatc_core::trainer::EvalEpisode> {
     let dir = run_dir::RunDir::open(run)?;
     let cfg = resume::read_config(&dir)?;
-    let mut frames = Vec::new();
-    let wiring::Outcome::Recorded(ep) = wiring::run(
-        &cfg,
-        wiring::Job::Record {
-            dir: &dir,
-            episode,
-            frames: wiring::Recording::Scenes(&mut frames),
-        },
-    )?
-    else {
+    let job = wiring::Job::Record {
+        dir: &dir,
+        episode,
+        frames,
+    };
+    let wiring::Outcome::Recorded(ep) = wiring::run(&cfg, job)? else {
         unreachable!("a recording job")
     };
-    draw::save_gif(&frames, &args.out, args.width, 150)?;
+    Ok(ep)
+}
+
+/// What `render --episode` prints once it wrote `frames` frames of `ep`.
+fn wrote_episode(
+    args: &RenderArgs,
+    frames: usize,
+    episode: usize,
+    ep: &eatc_core::trainer::EvalEpisode,
+) {
     println!(
-        "wrote {} ({} frames; test episode {episode}: {}, {} steps, return {:.2})",
+        "wrote {} ({frames} frames; test episode {episode}: {}, {} steps, return {:.2})",
         args.out.display(),
-        frames.len(),
         if ep.success { "solved" } else { "not solved" },
         ep.steps,
         ep.ret
     );
+}
+
+/// Animate the trained agent's test episode `episode` of the run folder `run`.
+fn render_episode(args: &RenderArgs, run: &std::path::Path, episode: usize) -> Result<()> {
+    let mut frames = Vec::new();
+    let ep = record_episode(run, episode, wiring::Recording::Scenes(&mut frames))?;
+    draw::save_gif(&frames, &args.out, args.width, 150)?;
+    wrote_episode(args, frames.len(), episode, &ep);
     Ok(())
 }
 
 /// Write the trained agent's test episode `episode` of the run folder `run`
 /// as one JSON line per frame ([`wiring::TraceRow`]).
 fn trace_episode(args: &RenderArgs, run: &std::path::Path, episode: usize) -> Result<()> {
-    let dir = run_dir::RunDir::open(run)?;
-    let cfg = resume::read_config(&dir)?;
     let mut rows = Vec::new();
-    let wiring::Outcome::Recorded(ep) = wiring::run(
-        &cfg,
-        wiring::Job::Record {
-            dir: &dir,
-            episode,
-            frames: wiring::Recording::Trace(&mut rows),
-        },
-    )?
-    else {
-        unreachable!("a recording job")
-    };
+    let ep = record_episode(run, episode, wiring::Recording::Trace(&mut rows))?;
     let mut text = String::new();
     for r in &rows {
         text.push_str(&serde_json::to_string(r).context("serialising a trace row")?);
         text.push('\n');
     }
     std::fs::write(&args.out, text).with_context(|| format!("writing {}", args.out.display()))?;
-    println!(
-        "wrote {} ({} frames; test episode {episode}: {}, {} steps, return {:.2})",
-        args.out.display(),
-        rows.len(),
-        if ep.success { "solved" } else { "not solved" },
-        ep.steps,
-        ep.ret
-    );
+    wrote_episode(args, rows.len(), episode, &ep);
     Ok(())
 }
 

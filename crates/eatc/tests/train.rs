@@ -57,23 +57,22 @@ fn metrics(dir: &Path) -> Vec<serde_json::Map<String, Value>> {
         .collect()
 }
 
+/// `eatc render RUN_DIR --episode 0 --out OUT EXTRA…`; what it printed.
+fn record_episode_0(dir: &Path, out: &Path, extra: &[&str]) -> String {
+    let out = run(eatc()
+        .args(["render", &dir.display().to_string(), "--episode", "0"])
+        .args(extra)
+        .args(["--out", &out.display().to_string()]));
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
 /// `eatc render RUN_DIR --episode 0 --out F.gif` animates the trained
 /// agent's first test episode: a GIF of one frame per step plus the start
 /// state, the same bytes when drawn again (deterministic test protocol).
 fn test_episode_animates(dir: &Path) {
     let gif = dir.with_extension("gif");
     let draw = || {
-        let out = run(eatc().args([
-            "render",
-            &dir.display().to_string(),
-            "--episode",
-            "0",
-            "--width",
-            "160",
-            "--out",
-            &gif.display().to_string(),
-        ]));
-        let said = String::from_utf8_lossy(&out.stdout).to_string();
+        let said = record_episode_0(dir, &gif, &["--width", "160"]);
         (said, std::fs::read(&gif).unwrap())
     };
     let (said, bytes) = draw();
@@ -114,15 +113,7 @@ fn test_episode_animates(dir: &Path) {
 fn test_episode_traces(dir: &Path, obs_dim: usize, phases: u64) {
     let jsonl = dir.with_extension("jsonl");
     let write = || {
-        let out = run(eatc().args([
-            "render",
-            &dir.display().to_string(),
-            "--episode",
-            "0",
-            "--out",
-            &jsonl.display().to_string(),
-        ]));
-        let said = String::from_utf8_lossy(&out.stdout).to_string();
+        let said = record_episode_0(dir, &jsonl, &[]);
         (said, std::fs::read_to_string(&jsonl).unwrap())
     };
     let (said, text) = write();
