@@ -81,11 +81,12 @@ pub struct TraceRow {
     /// The achieved goal ([`eatc_core::GoalEnv::achieved_goal`]: the pusher's
     /// end effector in phase 0 and its object afterwards).
     pub achieved: Vec<f32>,
-    /// The phase's target where the environment has it at this frame
-    /// ([`eatc_core::GoalEnv::track_target`]) and the achieved goal's
-    /// distance to it ([`eatc_core::GoalEnv::goal_distance`]).
+    /// The current phase's target where the environment has it at this
+    /// frame ([`eatc_core::GoalEnv::track_target`]); zeros once the task is
+    /// solved.
     pub phase_target: Vec<f32>,
-    /// [`TraceRow::achieved`]'s distance to [`TraceRow::phase_target`].
+    /// [`TraceRow::achieved`]'s distance to [`TraceRow::phase_target`]
+    /// ([`eatc_core::GoalEnv::goal_distance`]); 0 once the task is solved.
     pub target_distance: f32,
     /// The environment's observation ([`eatc_core::Env::observe`]; the
     /// sub-goal the agent is given is [`TraceRow::goal`]).
