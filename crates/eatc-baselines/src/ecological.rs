@@ -225,6 +225,7 @@ where
                         layer: 0,
                         learn: Some(self.trainer.storage()),
                         pursue: false,
+                        goal_slots: eatc_core::trainer::GoalSlots::Shared,
                     },
                     &mut |_| {},
                 );

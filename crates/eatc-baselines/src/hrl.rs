@@ -340,6 +340,7 @@ where
                     // the environment's shaping stays on the phase target,
                     // the reward the baseline's low level is specified with
                     pursue: false,
+                    goal_slots: eatc_core::trainer::GoalSlots::Shared,
                 },
                 &mut |t: &Transition<'_>| last_terminated = t.terminated,
             );

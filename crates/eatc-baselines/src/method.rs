@@ -73,6 +73,15 @@ impl Method {
         }
     }
 
+    /// Whether the method is a strategy of its own with its own test
+    /// protocol (POET, Ecological RL, hierarchical RL) rather than a run of
+    /// the EAT-C trainer: it builds its agents' inputs itself (one goal
+    /// slot), always tests with deterministic actions, and its test
+    /// episodes cannot be recorded through the trainer.
+    pub fn own_protocol(self) -> bool {
+        matches!(self, Method::Poet | Method::Hrl | Method::Ecological)
+    }
+
     /// The name used on the command line, in config files and in run folders.
     pub fn name(self) -> &'static str {
         match self {

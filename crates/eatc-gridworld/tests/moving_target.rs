@@ -120,6 +120,7 @@ fn hunt(
             layer: 0,
             learn: None,
             pursue: false,
+            goal_slots: eatc_core::trainer::GoalSlots::Shared,
         },
         &mut |_| {},
         &mut |env, _, _| {

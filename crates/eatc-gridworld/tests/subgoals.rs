@@ -99,6 +99,7 @@ fn run_with(
                 ..Storage::default()
             }),
             pursue: true,
+            goal_slots: eatc_core::trainer::GoalSlots::Shared,
         },
         &mut |_| {},
     );

@@ -10,7 +10,7 @@ use eatc_baselines::hrl::HrlConfig;
 use eatc_baselines::poet::PoetConfig;
 use eatc_baselines::vds::VdsConfig;
 use eatc_baselines::Method;
-use eatc_core::trainer::TrainerConfig;
+use eatc_core::trainer::{GoalSlots, TrainerConfig};
 use eatc_envgen::EnvGenConfig;
 use eatc_gridworld::GridConfig;
 use eatc_planner::PlannerConfig;
@@ -508,6 +508,14 @@ impl RunConfig {
         if self.run.threads == 0 {
             bail!("run.threads = 0 (at least 1)");
         }
+        let method = self.trainer.method();
+        if self.trainer.goal_slots != GoalSlots::Shared && method.own_protocol() {
+            bail!(
+                "trainer.goal_slots = \"{}\": method `{method}` builds its agents' inputs \
+                 itself, with one goal slot (use \"shared\")",
+                self.trainer.goal_slots.name()
+            );
+        }
         if let (true, Some(b)) = (self.run.env == "arm", self.sac.critic_target_bound) {
             let need = self.arm_return_bound();
             if f64::from(b) < need {
@@ -585,6 +593,24 @@ mod tests {
     }
 
     #[test]
+    fn per_phase_goal_slots_are_refused_for_the_methods_with_their_own_inputs() {
+        for method in Method::ALL {
+            let mut c = RunConfig::preset_for_env(Preset::Small, "pusher");
+            c.trainer.set_method(method);
+            c.trainer.goal_slots = GoalSlots::PerPhase;
+            match (method.own_protocol(), c.validate()) {
+                (false, Ok(())) => {}
+                (true, Err(e)) => {
+                    let e = format!("{e:#}");
+                    assert!(e.contains("trainer.goal_slots = \"per-phase\""), "{e}");
+                    assert!(e.contains(method.name()), "{e}");
+                }
+                (own, r) => panic!("{method}: own protocol {own}, validate {r:?}"),
+            }
+        }
+    }
+
+    #[test]
     fn paper_preset_gives_the_gridworld_ten_million_steps() {
         let grid = RunConfig::preset_for_env(Preset::Paper, "gridworld-hunting");
         assert_eq!(grid.trainer.total_env_steps, 10_000_000);
@@ -649,7 +675,7 @@ mod tests {
             e.contains("line 3") && e.contains("unknown field `episodes`, expected one of `depth`"),
             "{e}"
         );
-        assert!(e.contains("`subgoal_reward`, or `method`"), "{e}");
+        assert!(e.contains("`goal_slots`, or `method`"), "{e}");
         let e = err("[trainer]\ncomponents = { planner = false }\n");
         assert!(e.contains("unknown field `components`"), "{e}");
         let e = err("[trainer]\ndepth = \"deep\"\n");

@@ -722,9 +722,8 @@ fn eval_cmd(args: &EvalArgs) -> Result<()> {
         cfg.trainer.test_tree = tree;
     }
     if let Some(actions) = args.actions {
-        use eatc_baselines::Method;
         let method = cfg.trainer.method();
-        if matches!(method, Method::Hrl | Method::Ecological | Method::Poet) {
+        if method.own_protocol() {
             anyhow::bail!(
                 "--actions {}: method `{method}` of {} evaluates with its own protocol, \
                  which always takes the deterministic action",

@@ -13,7 +13,9 @@ use eatc_baselines::hrl::Hrl;
 use eatc_baselines::poet::{Poet, PoetMutation};
 use eatc_baselines::vds::Vds;
 use eatc_baselines::Method;
-use eatc_core::trainer::{agent_input_dim, EvalEpisode, EvalReport, Strategy, Trainer};
+use eatc_core::trainer::{
+    agent_input_dim, EvalEpisode, EvalReport, InputLayout, Strategy, Trainer,
+};
 use eatc_core::{
     Agent, Env, EnvGenerator, EnvParams, Overlay, Persist, Perturbable, Render, Restore, Scene,
     Split,
@@ -130,7 +132,7 @@ pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
                 .action
                 .discrete_n()
                 .expect("discrete gridworld actions");
-            let input = agent_input_dim(&env);
+            let input = InputLayout::of(&env, cfg.trainer.goal_slots).dim();
             let make = move |rng: &mut eatc_core::Rng| {
                 DiscreteSac::new(sac_cfg.clone(), input, n, 0, rng)
                     .map_err(|e| agent_error("discrete_sac", "the discrete SAC agent", &e))
@@ -188,7 +190,7 @@ fn continuous<E: Perturbable + Restore + EnvParams + Render + 'static>(
     job: Job<'_>,
 ) -> Result<Outcome> {
     let action = env.spec().action.clone();
-    let input = agent_input_dim(&env);
+    let input = InputLayout::of(&env, cfg.trainer.goal_slots).dim();
     let sac = cfg.sac.clone();
     let make = move |rng: &mut eatc_core::Rng| {
         Sac::new(sac.clone(), input, &action, 0, rng)
@@ -285,10 +287,9 @@ where
                 record(trainer, &ck, episode, frames)
             }
             Method::Poet | Method::Hrl | Method::Ecological => {
-                let own_protocol = [Method::Poet, Method::Hrl, Method::Ecological];
                 let supported: Vec<&str> = Method::ALL
                     .iter()
-                    .filter(|m| !own_protocol.contains(m))
+                    .filter(|m| !m.own_protocol())
                     .map(|m| m.name())
                     .collect();
                 bail!(

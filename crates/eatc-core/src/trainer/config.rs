@@ -172,6 +172,33 @@ impl TestActions {
     }
 }
 
+/// Where the agent's input carries the sub-goal ([`super::InputLayout`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GoalSlots {
+    /// One pair of slots `goal ⊕ (goal − achieved)` for every phase: the
+    /// phase's meaning of a goal (the pusher: an end-effector point in
+    /// phase 0, an object position in phase 1) is told apart only by what
+    /// the observation says of the phase. Default.
+    #[default]
+    Shared,
+    /// One pair of slots per phase, the other phases' slots zero: a goal of
+    /// phase p reaches the network through weights of its own, so what the
+    /// agent learnt to do with phase 0's goals (move the end effector there)
+    /// is not applied to phase 1's (move the object there).
+    PerPhase,
+}
+
+impl GoalSlots {
+    /// The config spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            GoalSlots::Shared => "shared",
+            GoalSlots::PerPhase => "per-phase",
+        }
+    }
+}
+
 /// Which layers of the sub-goal tree one training episode runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -267,6 +294,11 @@ pub struct TrainerConfig {
     /// reward at every layer; `halving` is the paper's 150/2^k).
     #[serde(default)]
     pub subgoal_reward: SubgoalReward,
+    /// Where the agent's input carries the sub-goal. Default `shared`; the
+    /// agent must be built with [`super::InputLayout::dim`] of the same
+    /// choice.
+    #[serde(default)]
+    pub goal_slots: GoalSlots,
 }
 
 impl Default for TrainerConfig {
@@ -292,6 +324,7 @@ impl Default for TrainerConfig {
             layers: LayerSchedule::All,
             subgoal_shaping: true,
             subgoal_reward: SubgoalReward::Constant,
+            goal_slots: GoalSlots::Shared,
         }
     }
 }

@@ -113,6 +113,7 @@ where
                     ..storage
                 }),
                 pursue: self.cfg.subgoal_shaping,
+                goal_slots: self.cfg.goal_slots,
             },
             &mut |_| {},
         );
@@ -386,6 +387,7 @@ where
                 layer: k,
                 learn: Some(storage),
                 pursue: self.cfg.subgoal_shaping,
+                goal_slots: self.cfg.goal_slots,
             });
             layer_steps += r.steps;
             ret += r.reward;

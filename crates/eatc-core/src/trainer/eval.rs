@@ -304,6 +304,7 @@ where
                     layer: depth,
                     learn: None,
                     pursue: self.cfg.subgoal_shaping,
+                    goal_slots: self.cfg.goal_slots,
                 },
                 &mut |_| {},
                 &mut |env, ret, goal| {

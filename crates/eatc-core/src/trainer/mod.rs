@@ -30,7 +30,8 @@ mod teacher;
 mod tests;
 
 pub use config::{
-    Components, GeneratorReward, LayerSchedule, SubgoalReward, TestActions, TestTree, TrainerConfig,
+    Components, GeneratorReward, GoalSlots, LayerSchedule, SubgoalReward, TestActions, TestTree,
+    TrainerConfig,
 };
 pub use eval::{eval_rng, evaluate_with, EvalEpisode, EvalReport, SplitReport, TestStep};
 pub use rollout::{
@@ -47,20 +48,81 @@ use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
-/// Length of the agent's input for an environment: observation ⊕ sub-goal ⊕
-/// (sub-goal − achieved goal).
+/// Length of the agent's input for an environment with [`GoalSlots::Shared`]:
+/// observation ⊕ sub-goal ⊕ (sub-goal − achieved goal).
 pub fn agent_input_dim<E: GoalEnv + ?Sized>(env: &E) -> usize {
-    env.spec().observation.flat_dim() + 2 * env.spec().goal.flat_dim()
+    InputLayout::of(env, GoalSlots::Shared).dim()
 }
 
-/// Build the agent's input: `obs ⊕ goal ⊕ (goal − achieved)` into `out`.
+/// Build the agent's input with [`GoalSlots::Shared`]:
+/// `obs ⊕ goal ⊕ (goal − achieved)` into `out`.
 pub fn agent_input(obs: &[f32], goal: &[f32], achieved: &[f32], out: &mut [f32]) {
-    let (o, rest) = out.split_at_mut(obs.len());
-    o.copy_from_slice(obs);
-    let (g, d) = rest.split_at_mut(goal.len());
-    g.copy_from_slice(goal);
-    for ((d, g), a) in d.iter_mut().zip(goal).zip(achieved) {
-        *d = g - a;
+    InputLayout {
+        obs: obs.len(),
+        goal: goal.len(),
+        slots: 1,
+    }
+    .write(obs, goal, achieved, 0, out);
+}
+
+/// The layout of the agent's input: the observation, then per goal slot
+/// the sub-goal and the sub-goal minus the achieved goal
+/// (`obs ⊕ [goal ⊕ (goal − achieved)] × slots`). With
+/// [`GoalSlots::Shared`] there is one slot; with [`GoalSlots::PerPhase`] one
+/// per phase, and a goal of phase p fills slot p, the others zero.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InputLayout {
+    obs: usize,
+    goal: usize,
+    slots: usize,
+}
+
+impl InputLayout {
+    /// The layout for `env` with `slots`.
+    pub fn of<E: GoalEnv + ?Sized>(env: &E, slots: GoalSlots) -> Self {
+        let spec = env.spec();
+        InputLayout {
+            obs: spec.observation.flat_dim(),
+            goal: spec.goal.flat_dim(),
+            slots: match slots {
+                GoalSlots::Shared => 1,
+                GoalSlots::PerPhase => env.phases().max(1),
+            },
+        }
+    }
+
+    /// Length of the input: what the agent's networks are built for.
+    pub fn dim(&self) -> usize {
+        self.obs + 2 * self.goal * self.slots
+    }
+
+    /// Write the input for a goal of `phase` into `out` (`phase` past the
+    /// last phase, as after the solving step, uses the last slot).
+    pub fn write(
+        &self,
+        obs: &[f32],
+        goal: &[f32],
+        achieved: &[f32],
+        phase: usize,
+        out: &mut [f32],
+    ) {
+        debug_assert_eq!(obs.len(), self.obs);
+        debug_assert_eq!(goal.len(), self.goal);
+        debug_assert_eq!(out.len(), self.dim());
+        let (o, rest) = out.split_at_mut(self.obs);
+        o.copy_from_slice(obs);
+        let slot = phase.min(self.slots - 1);
+        for (i, pair) in rest.chunks_exact_mut(2 * self.goal).enumerate() {
+            if i != slot {
+                pair.fill(0.0);
+                continue;
+            }
+            let (g, d) = pair.split_at_mut(self.goal);
+            g.copy_from_slice(goal);
+            for ((d, g), a) in d.iter_mut().zip(goal).zip(achieved) {
+                *d = g - a;
+            }
+        }
     }
 }
 

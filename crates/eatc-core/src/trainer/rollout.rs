@@ -22,7 +22,7 @@
 //! into how a key step is approached (the pusher's object is approached from
 //! the side it must be pushed from).
 
-use super::agent_input;
+use super::{GoalSlots, InputLayout};
 use crate::{ActMode, Agent, GoalEnv, Rng, Transition};
 use rand::Rng as _;
 
@@ -86,6 +86,9 @@ pub struct Subtask<'a> {
     /// toward an interior sub-goal; with `false` (or for a phase target) the
     /// environment is told to pursue its phase's target.
     pub pursue: bool,
+    /// Where the agent's input carries `goal` ([`super::TrainerConfig::goal_slots`]);
+    /// the agent must have been built for the same layout.
+    pub goal_slots: GoalSlots,
 }
 
 /// Result of one sub-task.
@@ -159,7 +162,8 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     if task.target {
         env.track_target(&mut goal);
     }
-    let id = od + 2 * gd;
+    let layout = InputLayout::of(&*env, task.goal_slots);
+    let id = layout.dim();
     let mut obs = vec![0.0; od];
     let mut achieved = vec![0.0; gd];
     let mut input = vec![0.0; id];
@@ -185,8 +189,8 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     }
     // the environment's shaping measures progress toward this sub-task's goal
     env.pursue((task.pursue && !task.target).then_some(&goal));
-    agent_input(&obs, &goal, &achieved, &mut input);
     let start_phase = env.phase();
+    layout.write(&obs, &goal, &achieved, start_phase, &mut input);
     let mut reward_sum = 0.0;
     let mut result = SubtaskResult {
         steps: task.budget,
@@ -228,7 +232,10 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 Some(next) if advanced && !out.terminated => Some(next),
                 _ => None,
             };
-            agent_input(&obs, across.unwrap_or(&goal), &achieved, &mut next_input);
+            match across {
+                Some(next) => layout.write(&obs, next, &achieved, env.phase(), &mut next_input),
+                None => layout.write(&obs, &goal, &achieved, start_phase, &mut next_input),
+            }
             let terminated = out.terminated || (reached_goal && across.is_none());
             let truncated = !terminated && (out.truncated || step == task.budget || advanced);
             let t = Transition {
@@ -257,7 +264,7 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 });
             }
         } else {
-            agent_input(&obs, &goal, &achieved, &mut input);
+            layout.write(&obs, &goal, &achieved, start_phase, &mut input);
         }
         if out.terminated || out.truncated || reached_goal || advanced {
             result = SubtaskResult {
@@ -275,6 +282,8 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     result.reward = reward_sum;
     if let (Some(store), true) = (task.learn, hindsight > 0 && !steps_log.is_empty()) {
         let log = Log {
+            layout,
+            phase: start_phase,
             od,
             gd,
             obs: &obs_log,
@@ -290,6 +299,9 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
 /// The rows hindsight relabelling reads: row 0 is the sub-task's start,
 /// row i + 1 the state after logged step i.
 struct Log<'a> {
+    /// The agent's input layout and the phase of the sub-task's goals.
+    layout: InputLayout,
+    phase: usize,
     /// Observation and goal widths.
     od: usize,
     gd: usize,
@@ -316,7 +328,7 @@ fn relabel<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
 ) {
     let (od, gd) = (log.od, log.gd);
     let (obs_log, ach_log, steps) = (log.obs, log.achieved, log.steps);
-    let id = od + 2 * gd;
+    let id = log.layout.dim();
     let (mut input, mut next_input) = (vec![0.0; id], vec![0.0; id]);
     let n = steps.len();
     let row = |dim: usize, i: usize| i * dim..(i + 1) * dim;
@@ -327,8 +339,10 @@ fn relabel<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             let g = &ach_log[row(gd, future)];
             let a0 = &ach_log[row(gd, t)];
             let a1 = &ach_log[row(gd, t + 1)];
-            agent_input(&obs_log[row(od, t)], g, a0, &mut input);
-            agent_input(&obs_log[row(od, t + 1)], g, a1, &mut next_input);
+            let p = log.phase;
+            log.layout.write(&obs_log[row(od, t)], g, a0, p, &mut input);
+            log.layout
+                .write(&obs_log[row(od, t + 1)], g, a1, p, &mut next_input);
             let reached =
                 log.accepts[t + 1] && env.goal_distance(a1, g) <= env.spec().goal_tolerance;
             let bonus = if reached {
@@ -357,8 +371,8 @@ fn relabel<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
 /// and bootstraps across key steps into the next phase's target; evaluating
 /// (`learn = None`) keeps pursuing the current phase's target until the
 /// environment advances it or the horizon ends — the test protocol never
-/// sends the agent ahead of the environment. The caller resets the
-/// environment first.
+/// sends the agent ahead of the environment. The agent's input has one goal
+/// slot ([`GoalSlots::Shared`]). The caller resets the environment first.
 pub fn flat_episode<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     env: &mut E,
     agent: &mut A,
@@ -394,6 +408,7 @@ pub fn flat_episode<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             layer: 0,
             learn,
             pursue: false,
+            goal_slots: GoalSlots::Shared,
         };
         let r = run_subtask(env, agent, rng, &task, sink);
         out.ret += r.reward;

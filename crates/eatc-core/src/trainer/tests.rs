@@ -590,8 +590,9 @@ impl crate::Restore for TwoPhaseLine {
 }
 
 /// Stands still for its first `wait` steps, then moves greedily toward the
-/// goal of its input (`obs ⊕ goal ⊕ (goal − achieved)`), and stands still
-/// again after `stop_after` steps if set; records what it is shown.
+/// goal of its input (`obs ⊕ [goal ⊕ (goal − achieved)] × slots`, the unused
+/// slots zero), and stands still again after `stop_after` steps if set;
+/// records what it is shown.
 #[derive(Default)]
 struct SlowGreedy {
     wait: usize,
@@ -603,7 +604,7 @@ struct SlowGreedy {
 impl Agent for SlowGreedy {
     fn act(&mut self, input: &[f32], _: ActMode, _: &mut Rng, a: &mut [f32]) {
         self.steps += 1;
-        let d = input[2];
+        let d: f32 = input[1..].chunks_exact(2).map(|pair| pair[1]).sum();
         let stopped = self.stop_after.is_some_and(|n| self.steps > n);
         a[0] = if self.steps <= self.wait || stopped || d.abs() < 1e-6 {
             0.0
@@ -717,6 +718,65 @@ fn a_key_step_bootstraps_into_the_next_goal_and_the_final_success_is_paid_once()
     assert!(*terminated);
     // env pays 150 for success; the layer-0 sub-goal reward (150) is not added
     assert!((r - 150.0 * scale).abs() < 1e-6, "paid once: {r}");
+}
+
+#[test]
+fn per_phase_goal_slots_carry_each_phase_goal_in_its_own_slot() {
+    // the two-phase line's input with a slot per phase: x ⊕ [g0, g0 − x] ⊕ [g1, g1 − x]
+    let mut tr = line_trainer(FLAT, 0, 0);
+    tr.cfg.goal_slots = GoalSlots::PerPhase;
+    tr.cfg.hindsight = 1;
+    tr.train_task().unwrap();
+    let seen = &tr.agent.seen;
+    // 3 steps to x = 8, 6 back to x = 2, each but the two phase-advancing
+    // steps also stored once relabelled
+    assert_eq!(seen.len(), 9 + 7, "{seen:?}");
+    assert!(seen.iter().all(|(o, _, n, _)| o.len() == 5 && n.len() == 5));
+    let (obs, _, next, terminated) = &seen[0];
+    assert_eq!(obs, &[5.0, 8.0, 3.0, 0.0, 0.0], "phase 0's goal in slot 0");
+    assert_eq!(next, &[6.0, 8.0, 2.0, 0.0, 0.0]);
+    assert!(!terminated);
+    // the key step (third real transition) bootstraps into slot 1 with phase 1's goal
+    let key = seen
+        .iter()
+        .find(|(o, _, _, _)| o[0] == 7.0 && o[1] == 8.0)
+        .expect("the key step from x = 7");
+    assert_eq!(key.2, vec![8.0, 0.0, 0.0, 2.0, -6.0], "{key:?}");
+    // every phase-1 input, relabelled or not, leaves slot 0 empty
+    let phase1: Vec<_> = seen.iter().filter(|(o, _, _, _)| o[1] == 0.0).collect();
+    assert_eq!(phase1.len(), 6 + 5, "{seen:?}");
+    assert!(phase1
+        .iter()
+        .all(|(o, _, n, _)| o[1..3] == [0.0, 0.0] && n[1..3] == [0.0, 0.0]));
+    // the test protocol reads the same layout: the slot-reading agent solves the task
+    let task = crate::Env::spec(&tr.env).suite.task(Split::HeldOutEnv, 0);
+    let ep = tr.eval_task(task, 0).unwrap();
+    assert!(ep.success, "{ep:?}");
+    // and the shared layout keeps one slot for both phases
+    let mut tr = line_trainer(FLAT, 0, 0);
+    tr.train_task().unwrap();
+    assert!(tr.agent.seen.iter().all(|(o, _, _, _)| o.len() == 3));
+    assert_eq!(
+        InputLayout::of(&tr.env, GoalSlots::PerPhase).dim(),
+        5,
+        "obs 1 + 2 phases × (goal 1 + difference 1)"
+    );
+    assert_eq!(agent_input_dim(&tr.env), 3);
+}
+
+#[test]
+fn input_layout_puts_a_goal_past_the_last_phase_in_the_last_slot() {
+    let env = TwoPhaseLine::new();
+    let layout = InputLayout::of(&env, GoalSlots::PerPhase);
+    let mut out = [9.0; 5];
+    layout.write(&[1.0], &[4.0], &[3.0], 7, &mut out);
+    assert_eq!(out, [1.0, 0.0, 0.0, 4.0, 1.0]);
+    let mut shared = [9.0; 3];
+    InputLayout::of(&env, GoalSlots::Shared).write(&[1.0], &[4.0], &[3.0], 1, &mut shared);
+    let mut plain = [0.0; 3];
+    agent_input(&[1.0], &[4.0], &[3.0], &mut plain);
+    assert_eq!(shared, plain);
+    assert_eq!(plain, [1.0, 4.0, 1.0]);
 }
 
 #[test]
