@@ -1,0 +1,119 @@
+#!/usr/bin/env python3
+"""What a pusher run's agent trained on in its push phase: read the replay buffer of each run
+folder's checkpoint (`checkpoint/agent/replay.safetensors`, the last `sac.buffer_capacity`
+transitions) and print one markdown row per run.
+
+Columns, over the stored push-phase (phase flag 1) transitions, split by whether the agent's goal
+slot held the final goal (flat methods: always) or an interior sub-goal of the tree:
+- share of the push-phase transitions pursuing an interior sub-goal;
+- angle between object -> pursued sub-goal and object -> final goal (median, share above 30 deg):
+  how far a sub-goal's push turns away from the push the observation describes when it shows the
+  final goal;
+- object displacement per step (mean, mm) and the share of steps with the end effector within
+  4 cm of the object's centre (in contact or about to be);
+- the median cosine of the end effector's bearing from the object with the direction straight
+  behind it for the pursued goal (1 = straight behind, on the pushing side).
+
+The observation layout is the pusher's (crates/eatc-pusher/src/observation.rs) with the
+trainer's shared goal slot appended (goal, goal - achieved; crates/eatc-core/src/trainer/mod.rs,
+`InputLayout`). Needs numpy.
+
+Usage: python3 experiments/pusher_replay.py RUN_DIR...
+"""
+import json
+import struct
+import sys
+
+import numpy as np
+
+SCALE = 0.5  # observation positions are divided by the map's half side
+EE, OBJ, GOAL, PHASE = slice(16, 18), slice(18, 20), slice(22, 24), 24
+
+
+def load(path):
+    with open(path, "rb") as f:
+        data = f.read()
+    n = struct.unpack("<Q", data[:8])[0]
+    header = json.loads(data[8 : 8 + n])
+    base = 8 + n
+    out = {}
+    for k, v in header.items():
+        if k == "__metadata__":
+            continue
+        a, b = v["data_offsets"]
+        out[k] = np.frombuffer(data[base + a : base + b], dtype=np.float32).reshape(v["shape"])
+    return out
+
+
+def unit(v):
+    return v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-9)
+
+
+def row(run):
+    d = load(f"{run}/checkpoint/agent/replay.safetensors")
+    o, no = d["obs"], d["next_obs"]
+    slot = o[:, -4:-2]  # the shared goal slot: goal, then goal - achieved
+    ee, obj = o[:, EE] * SCALE, o[:, OBJ] * SCALE
+    push = o[:, PHASE] > 0.5
+    # the final goal: reaching (phase 0) always observes it; a push-phase transition takes it
+    # from the last reaching transition stored before it (the buffer holds transitions in the
+    # order they were taken, so this is the same episode's; with `observe_pursued_goal` the
+    # push phase's observation shows the pursued sub-goal instead)
+    final = o[:, GOAL] * SCALE
+    last = np.where(~push, np.arange(len(push)), -1)
+    last = np.maximum.accumulate(last)
+    final = np.where((last >= 0)[:, None], final[np.maximum(last, 0)], final)
+    interior = push & (np.linalg.norm(slot - final, axis=1) > 1e-4)
+    step = np.linalg.norm(no[:, OBJ] * SCALE - obj, axis=1)
+    angle = np.degrees(
+        np.arccos(np.clip((unit(slot - obj) * unit(final - obj)).sum(1), -1.0, 1.0))
+    )
+    rel = ee - obj
+    behind = -(unit(rel) * unit(slot - obj)).sum(1)
+    near = np.linalg.norm(rel, axis=1) < 0.04
+
+    def cells(m):
+        # a few hundred rows at the buffer's wrap point may take the wrong episode's goal
+        if m.sum() < 1000:
+            return ["-"] * 5
+        return [
+            f"{np.median(angle[m]):.1f}",
+            f"{(angle[m] > 30).mean():.2f}",
+            f"{1000 * step[m].mean():.2f}",
+            f"{near[m].mean():.2f}",
+            f"{np.median(behind[m]):.2f}",
+        ]
+
+    target = push & ~interior
+    return (
+        [run, str(int(push.sum())), f"{interior[push].mean():.2f}"]
+        + cells(interior)[:2]
+        + cells(interior)[2:]
+        + cells(target)[2:]
+    )
+
+
+def main(runs):
+    head = [
+        "run",
+        "push-phase transitions",
+        "interior share",
+        "angle to final goal (median deg)",
+        "angle > 30 deg",
+        "object mm/step (interior)",
+        "near object (interior)",
+        "behind cos (interior)",
+        "object mm/step (final goal)",
+        "near object (final goal)",
+        "behind cos (final goal)",
+    ]
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for r in runs:
+        print("| " + " | ".join(row(r)) + " |")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2:
+        sys.exit(__doc__)
+    main(sys.argv[1:])
