@@ -65,6 +65,15 @@ pub struct PusherConfig {
     pub ray_range: f32,
     /// Cell size of the occupancy grid of the feasibility check, metres. Default 0.01.
     pub grid_cell: f32,
+    /// While the agent pursues an interior sub-goal of the push phase (an
+    /// object position, [`GoalEnv::pursue`](eatc_core::GoalEnv::pursue)),
+    /// the observation's goal entries (the goal, object → goal, end
+    /// effector → pre-push point) describe that sub-goal instead of the final
+    /// goal, so that a push to a sub-goal looks to the agent exactly like a
+    /// push to a nearer goal, with the reward and shaping it pays. With
+    /// `false` they always show the final goal, which then disagrees with
+    /// what the sub-task pays (docs/benchmarks/pusher.md). Default true.
+    pub observe_pursued_goal: bool,
 }
 
 impl Default for PusherConfig {
@@ -90,6 +99,7 @@ impl Default for PusherConfig {
             n_rays: 16,
             ray_range: 0.5,
             grid_cell: 0.01,
+            observe_pursued_goal: true,
         }
     }
 }

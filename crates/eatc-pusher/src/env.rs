@@ -266,6 +266,17 @@ impl PusherEnv {
         }
     }
 
+    /// The goal the observation describes: the pursued interior sub-goal of
+    /// the push phase with [`PusherConfig::observe_pursued_goal`], else the
+    /// final goal. Reaching (phase 0) always shows the final goal: the key
+    /// step's pushing side is measured for it whatever the agent pursues.
+    pub fn observed_goal(&self) -> [f32; 2] {
+        match self.ep.pursued {
+            Some(g) if self.ep.phase == 1 && self.config.observe_pursued_goal => g,
+            _ => self.ep.task.goal,
+        }
+    }
+
     /// Whether the end effector is within the goal tolerance of the object and
     /// on its pushing side for the goal (the key step, `crate::push`).
     pub fn on_pushing_side(&self) -> bool {
@@ -434,7 +445,7 @@ impl PusherEnv {
         );
         write_obs(
             &self.ep.kin,
-            self.ep.task.goal,
+            self.observed_goal(),
             self.ep.phase,
             &self.ep.theta,
             &self.rays,
@@ -484,7 +495,8 @@ impl GoalEnv for PusherEnv {
     /// The exploration term measures progress toward `goal`, an interior
     /// sub-goal (end effector in phase 0, object in phase 1), or toward the
     /// phase's target with `None`. The potential is re-based here, so the
-    /// switch itself pays nothing.
+    /// switch itself pays nothing. In phase 1 the observation then describes
+    /// `goal` as the goal ([`PusherEnv::observed_goal`]).
     fn pursue(&mut self, goal: Option<&[f32]>) {
         self.ep.pursued = goal.map(|g| [g[0], g[1]]);
         self.ep.prev_dist = self.phase_distance(self.ep.phase.min(1));

@@ -15,7 +15,7 @@
 //! | 16..18 | end-effector position | ÷ 0.5 m |
 //! | 18..20 | object position | ÷ 0.5 m |
 //! | 20..22 | object velocity | ÷ `base_max_speed` |
-//! | 22..24 | final goal | ÷ 0.5 m |
+//! | 22..24 | goal (the final goal, or the pursued push sub-goal: `PusherEnv::observed_goal`) | ÷ 0.5 m |
 //! | 24 | phase flag (0: reach the object, 1: push it) | — |
 //! | 25..27 | end effector → object (`EE_TO_OBJECT`) | ÷ 0.5 m |
 //! | 27..29 | object → goal (`OBJECT_TO_GOAL`) | ÷ 0.5 m |

@@ -964,3 +964,46 @@ fn an_arm_pressed_against_a_box_lets_the_base_slide_along_it() {
         "the base moved only {dx} m along the bar in 10 steps of 2.5 mm"
     );
 }
+
+#[test]
+fn a_pursued_push_sub_goal_is_the_goal_the_observation_shows() {
+    // in the push phase a pursued sub-goal (an object position) replaces the
+    // final goal in the observation's goal entries, so that the agent sees
+    // the push the sub-task pays for; reaching still shows the final goal
+    // (the key step is measured for it), and so does the push phase once the
+    // target is pursued again or with `observe_pursued_goal = false`
+    let goals = |env: &PusherEnv| {
+        let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+        env.observe(&mut obs);
+        let at = |i: usize| [obs[i] * POSITION_SCALE, obs[i + 1] * POSITION_SCALE];
+        (at(22), at(OBJECT_TO_GOAL), at(EE_TO_PRE_PUSH))
+    };
+    let rel = |a: [f32; 2], b: [f32; 2]| [b[0] - a[0], b[1] - a[1]];
+    let near = |a: [f32; 2], b: [f32; 2]| (a[0] - b[0]).abs() < 1e-5 && (a[1] - b[1]).abs() < 1e-5;
+    for observe in [true, false] {
+        let mut env = PusherEnv::new(PusherConfig {
+            n_obstacles: 0,
+            observe_pursued_goal: observe,
+            ..small(4)
+        })
+        .unwrap();
+        let goal = [0.0, 0.4];
+        object_above_the_robot(&mut env, goal);
+        let sub = [0.08, 0.3];
+        env.pursue(Some(&[0.0, 0.1]));
+        assert!(near(goals(&env).0, goal), "reaching shows the final goal");
+        env.pursue(None);
+        assert_eq!(phase_on_arrival(&mut env, [0.0, 1.0]), 1);
+        let s = env.robot_state();
+        env.pursue(Some(&sub));
+        let (g, og, ep) = goals(&env);
+        let shown = if observe { sub } else { goal };
+        assert!(near(g, shown), "observe {observe}: goal {g:?}");
+        assert!(near(og, rel(s.object, shown)), "observe {observe}: {og:?}");
+        let pre = pre_push_point(s.object, shown);
+        assert!(near(ep, rel(s.ee, pre)), "observe {observe}: {ep:?}");
+        assert_eq!(env.observed_goal(), shown);
+        env.pursue(None);
+        assert!(near(goals(&env).0, goal), "the target pursued again");
+    }
+}

@@ -376,7 +376,10 @@ where
             let next_goal = seq[idx + 1..]
                 .iter()
                 .find(|next| next.phase > item.phase)
-                .map(|next| next.goal.as_slice());
+                .map(|next| super::NextGoal {
+                    goal: next.goal.as_slice(),
+                    target: next.target,
+                });
             let storage = self.cfg.storage();
             let r = self.run_subtask(&super::Subtask {
                 sample: false,

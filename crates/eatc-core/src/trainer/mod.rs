@@ -35,7 +35,7 @@ pub use config::{
 };
 pub use eval::{eval_rng, evaluate_with, EvalEpisode, EvalReport, SplitReport, TestStep};
 pub use rollout::{
-    flat_episode, run_subtask, run_subtask_observed, Storage, Subtask, SubtaskResult,
+    flat_episode, run_subtask, run_subtask_observed, NextGoal, Storage, Subtask, SubtaskResult,
 };
 pub use strategy::{load_json, load_part, save_json, save_part, Strategy};
 pub use teacher::{EpisodeOutcome, Teacher};

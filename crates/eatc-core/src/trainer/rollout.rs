@@ -69,7 +69,7 @@ pub struct Subtask<'a> {
     /// during an interior sub-goal bootstraps from a (state, goal) pair no
     /// sub-task ever continues from, which only the critic's extrapolation
     /// prices.
-    pub next_goal: Option<&'a [f32]>,
+    pub next_goal: Option<NextGoal<'a>>,
     /// Step budget.
     pub budget: usize,
     /// Tree layer k (sets the sub-goal reward: 150/2^k, or 150 with
@@ -89,6 +89,18 @@ pub struct Subtask<'a> {
     /// Where the agent's input carries `goal` ([`super::TrainerConfig::goal_slots`]);
     /// the agent must have been built for the same layout.
     pub goal_slots: GoalSlots,
+}
+
+/// The goal pursued after a key step ([`Subtask::next_goal`]).
+#[derive(Debug, Clone, Copy)]
+pub struct NextGoal<'a> {
+    /// The goal, in the goal space.
+    pub goal: &'a [f32],
+    /// It is the next phase's target (else an interior sub-goal, which the
+    /// environment is told of with [`crate::GoalEnv::pursue`] when the
+    /// sub-task pursues its own goal, so that the input bootstrapped into is
+    /// the one the next sub-task starts from).
+    pub target: bool,
 }
 
 /// Result of one sub-task.
@@ -180,6 +192,9 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     // (`subgoal_reached(a, a)`: the gridworld also asks for the phase's object)
     let (mut obs_log, mut ach_log, mut steps_log) = (Vec::new(), Vec::new(), Vec::new());
     let mut ok_log = Vec::new();
+    // the environment's shaping (and, where it shows one, its observation of
+    // the goal) follows this sub-task's goal from the first input on
+    env.pursue((task.pursue && !task.target).then_some(&goal));
     env.observe(&mut obs);
     env.achieved_goal(&mut achieved);
     if hindsight > 0 {
@@ -187,8 +202,6 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
         ach_log.extend_from_slice(&achieved);
         ok_log.push(env.subgoal_reached(&achieved, &achieved));
     }
-    // the environment's shaping measures progress toward this sub-task's goal
-    env.pursue((task.pursue && !task.target).then_some(&goal));
     let start_phase = env.phase();
     layout.write(&obs, &goal, &achieved, start_phase, &mut input);
     let mut reward_sum = 0.0;
@@ -233,7 +246,14 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 _ => None,
             };
             match across {
-                Some(next) => layout.write(&obs, next, &achieved, env.phase(), &mut next_input),
+                Some(next) => {
+                    // observed as the next sub-task will start: told its goal
+                    if task.pursue && !next.target {
+                        env.pursue(Some(next.goal));
+                        env.observe(&mut obs);
+                    }
+                    layout.write(&obs, next.goal, &achieved, env.phase(), &mut next_input)
+                }
                 None => layout.write(&obs, &goal, &achieved, start_phase, &mut next_input),
             }
             let terminated = out.terminated || (reached_goal && across.is_none());
@@ -403,7 +423,10 @@ pub fn flat_episode<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             sample: false,
             goal: &target,
             target: true,
-            next_goal: has_next.then_some(next.as_slice()),
+            next_goal: has_next.then_some(NextGoal {
+                goal: next.as_slice(),
+                target: true,
+            }),
             budget,
             layer: 0,
             learn,

@@ -477,6 +477,10 @@ struct TwoPhaseLine {
     space: crate::Space,
     /// Every `GoalEnv::pursue` call, in order.
     pursued: Vec<Option<Vec<f32>>>,
+    /// The goal pursued now (cleared at a phase change, as the pusher does).
+    current: Option<f32>,
+    /// Observe the pursued goal (−1 for the phase target) instead of x.
+    observe_pursued: bool,
 }
 
 impl TwoPhaseLine {
@@ -505,6 +509,15 @@ impl TwoPhaseLine {
             t: 0,
             space: crate::Space::uniform_box(1, -1.0, 1.0),
             pursued: Vec::new(),
+            current: None,
+            observe_pursued: false,
+        }
+    }
+    fn observation(&self) -> f32 {
+        if self.observe_pursued {
+            self.current.unwrap_or(-1.0)
+        } else {
+            self.x
         }
     }
 }
@@ -514,8 +527,8 @@ impl crate::Env for TwoPhaseLine {
         &self.spec
     }
     fn reset(&mut self, _: crate::TaskRef, _: &mut Rng, obs: &mut [f32]) {
-        (self.x, self.phase, self.t) = (5.0, 0, 0);
-        obs[0] = self.x;
+        (self.x, self.phase, self.t, self.current) = (5.0, 0, 0, None);
+        obs[0] = self.observation();
     }
     fn step(&mut self, a: &[f32], _: &mut Rng, obs: &mut [f32]) -> crate::StepOutcome {
         self.x = (self.x + a[0].clamp(-1.0, 1.0)).clamp(0.0, 10.0);
@@ -523,11 +536,12 @@ impl crate::Env for TwoPhaseLine {
         let mut reward = 0.0;
         if self.phase < 2 && (self.x - Self::TARGETS[self.phase]).abs() <= 0.5 {
             self.phase += 1;
+            self.current = None;
             if self.phase == 2 {
                 reward = 150.0;
             }
         }
-        obs[0] = self.x;
+        obs[0] = self.observation();
         let success = self.phase == 2;
         crate::StepOutcome {
             reward,
@@ -537,7 +551,7 @@ impl crate::Env for TwoPhaseLine {
         }
     }
     fn observe(&self, obs: &mut [f32]) {
-        obs[0] = self.x;
+        obs[0] = self.observation();
     }
 }
 
@@ -561,6 +575,7 @@ impl crate::GoalEnv for TwoPhaseLine {
     }
     fn pursue(&mut self, goal: Option<&[f32]>) {
         self.pursued.push(goal.map(<[f32]>::to_vec));
+        self.current = goal.map(|g| g[0]);
     }
 }
 
@@ -795,6 +810,37 @@ fn every_sub_task_tells_the_environment_which_goal_the_agent_pursues() {
     tr.cfg.subgoal_shaping = false;
     tr.train_task().unwrap();
     assert!(tr.env.pursued.iter().all(Option::is_none));
+}
+
+#[test]
+fn every_input_is_observed_after_the_environment_is_told_the_pursued_goal() {
+    // the two-phase line observing the goal it is told to pursue (−1 for a
+    // phase target) at depth 1: each stored input, the first of a sub-task
+    // and the one a key step bootstraps into included, shows the goal of the
+    // sub-task it belongs to, as an environment that describes the pursued
+    // goal in its observation (the pusher's push phase) needs
+    let mut tr = line_trainer(NO_EG, 1, 0);
+    tr.env.observe_pursued = true;
+    tr.train_task().unwrap();
+    let seen = &tr.agent.seen;
+    let shown = |input: &[f32]| {
+        if TwoPhaseLine::TARGETS.contains(&input[1]) {
+            -1.0
+        } else {
+            input[1]
+        }
+    };
+    assert!(seen.len() > 10, "{seen:?}");
+    for (obs, _, next, _) in seen {
+        assert_eq!(obs[0], shown(obs), "{obs:?} in {seen:?}");
+        assert_eq!(next[0], shown(next), "{next:?} in {seen:?}");
+    }
+    // layer 1's key step at x = 8 bootstraps into phase 1's midpoint 5
+    assert!(
+        seen.iter()
+            .any(|(o, _, n, _)| o[1] == 8.0 && n[1] == 5.0 && n[0] == 5.0),
+        "{seen:?}"
+    );
 }
 
 /// Proposes every midpoint 1.5 beyond the segment's end: on the two-phase
