@@ -226,6 +226,7 @@ where
                         learn: Some(self.trainer.storage()),
                         pursue: false,
                         goal_slots: eatc_core::trainer::GoalSlots::Shared,
+                        target_flag: false,
                     },
                     &mut |_| {},
                 );

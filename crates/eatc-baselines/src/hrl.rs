@@ -341,6 +341,7 @@ where
                     // the reward the baseline's low level is specified with
                     pursue: false,
                     goal_slots: eatc_core::trainer::GoalSlots::Shared,
+                    target_flag: false,
                 },
                 &mut |t: &Transition<'_>| last_terminated = t.terminated,
             );

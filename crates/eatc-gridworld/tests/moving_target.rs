@@ -121,6 +121,7 @@ fn hunt(
             learn: None,
             pursue: false,
             goal_slots: eatc_core::trainer::GoalSlots::Shared,
+            target_flag: false,
         },
         &mut |_| {},
         &mut |env, _, _| {

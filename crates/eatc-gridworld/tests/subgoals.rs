@@ -100,6 +100,7 @@ fn run_with(
             }),
             pursue: true,
             goal_slots: eatc_core::trainer::GoalSlots::Shared,
+            target_flag: false,
         },
         &mut |_| {},
     );

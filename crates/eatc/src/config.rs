@@ -516,6 +516,12 @@ impl RunConfig {
                 self.trainer.goal_slots.name()
             );
         }
+        if self.trainer.target_flag && method.own_protocol() {
+            bail!(
+                "trainer.target_flag = true: method `{method}` builds its agents' inputs \
+                 itself, without the flag (use false)"
+            );
+        }
         if let (true, Some(b)) = (self.run.env == "arm", self.sac.critic_target_bound) {
             let need = self.arm_return_bound();
             if f64::from(b) < need {
@@ -593,7 +599,8 @@ mod tests {
     }
 
     #[test]
-    fn per_phase_goal_slots_are_refused_for_the_methods_with_their_own_inputs() {
+    fn per_phase_goal_slots_and_the_target_flag_are_refused_for_the_methods_with_their_own_inputs()
+    {
         for method in Method::ALL {
             let mut c = RunConfig::preset_for_env(Preset::Small, "pusher");
             c.trainer.set_method(method);
@@ -606,6 +613,17 @@ mod tests {
                     assert!(e.contains(method.name()), "{e}");
                 }
                 (own, r) => panic!("{method}: own protocol {own}, validate {r:?}"),
+            }
+            c.trainer.goal_slots = GoalSlots::Shared;
+            c.trainer.target_flag = true;
+            match (method.own_protocol(), c.validate()) {
+                (false, Ok(())) => {}
+                (true, Err(e)) => {
+                    let e = format!("{e:#}");
+                    assert!(e.contains("trainer.target_flag = true"), "{e}");
+                    assert!(e.contains(method.name()), "{e}");
+                }
+                (own, r) => panic!("{method}: own protocol {own}, target flag: {r:?}"),
             }
         }
     }
@@ -675,7 +693,7 @@ mod tests {
             e.contains("line 3") && e.contains("unknown field `episodes`, expected one of `depth`"),
             "{e}"
         );
-        assert!(e.contains("`goal_slots`, or `method`"), "{e}");
+        assert!(e.contains("`target_flag`, or `method`"), "{e}");
         let e = err("[trainer]\ncomponents = { planner = false }\n");
         assert!(e.contains("unknown field `components`"), "{e}");
         let e = err("[trainer]\ndepth = \"deep\"\n");

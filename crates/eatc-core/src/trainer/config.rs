@@ -299,6 +299,16 @@ pub struct TrainerConfig {
     /// choice.
     #[serde(default)]
     pub goal_slots: GoalSlots,
+    /// Append to the goal slot a flag telling the agent how its goal is
+    /// reached: 1 for a phase target (the environment's key step, e.g. the
+    /// pusher's end effector on the object's pushing side), 0 for an
+    /// interior sub-goal (within the goal tolerance) or a hindsight goal.
+    /// Without it the two rules share one input, and what the agent learns
+    /// of the easier one (an interior sub-goal is done 5 cm from its point)
+    /// is applied to the other. Default false; the agent must be built with
+    /// [`super::InputLayout::dim`] of the same choice.
+    #[serde(default)]
+    pub target_flag: bool,
 }
 
 impl Default for TrainerConfig {
@@ -325,6 +335,7 @@ impl Default for TrainerConfig {
             subgoal_shaping: true,
             subgoal_reward: SubgoalReward::Constant,
             goal_slots: GoalSlots::Shared,
+            target_flag: false,
         }
     }
 }

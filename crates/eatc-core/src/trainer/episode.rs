@@ -114,6 +114,7 @@ where
                 }),
                 pursue: self.cfg.subgoal_shaping,
                 goal_slots: self.cfg.goal_slots,
+                target_flag: self.cfg.target_flag,
             },
             &mut |_| {},
         );
@@ -391,6 +392,7 @@ where
                 learn: Some(storage),
                 pursue: self.cfg.subgoal_shaping,
                 goal_slots: self.cfg.goal_slots,
+                target_flag: self.cfg.target_flag,
             });
             layer_steps += r.steps;
             ret += r.reward;

@@ -305,6 +305,7 @@ where
                     learn: None,
                     pursue: self.cfg.subgoal_shaping,
                     goal_slots: self.cfg.goal_slots,
+                    target_flag: self.cfg.target_flag,
                 },
                 &mut |_| {},
                 &mut |env, ret, goal| {

@@ -51,7 +51,7 @@ use std::collections::VecDeque;
 /// Length of the agent's input for an environment with [`GoalSlots::Shared`]:
 /// observation ⊕ sub-goal ⊕ (sub-goal − achieved goal).
 pub fn agent_input_dim<E: GoalEnv + ?Sized>(env: &E) -> usize {
-    InputLayout::of(env, GoalSlots::Shared).dim()
+    InputLayout::of(env, GoalSlots::Shared, false).dim()
 }
 
 /// Build the agent's input with [`GoalSlots::Shared`]:
@@ -61,13 +61,16 @@ pub fn agent_input(obs: &[f32], goal: &[f32], achieved: &[f32], out: &mut [f32])
         obs: obs.len(),
         goal: goal.len(),
         slots: 1,
+        flag: false,
     }
-    .write(obs, goal, achieved, 0, out);
+    .write(obs, goal, achieved, 0, false, out);
 }
 
 /// The layout of the agent's input: the observation, then per goal slot
 /// the sub-goal and the sub-goal minus the achieved goal
-/// (`obs ⊕ [goal ⊕ (goal − achieved)] × slots`). With
+/// (`obs ⊕ [goal ⊕ (goal − achieved)] × slots`), each slot followed by the
+/// target flag ([`super::TrainerConfig::target_flag`]: 1 for a phase
+/// target, 0 for an interior sub-goal) when the layout has one. With
 /// [`GoalSlots::Shared`] there is one slot; with [`GoalSlots::PerPhase`] one
 /// per phase, and a goal of phase p fills slot p, the others zero.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -75,11 +78,12 @@ pub struct InputLayout {
     obs: usize,
     goal: usize,
     slots: usize,
+    flag: bool,
 }
 
 impl InputLayout {
-    /// The layout for `env` with `slots`.
-    pub fn of<E: GoalEnv + ?Sized>(env: &E, slots: GoalSlots) -> Self {
+    /// The layout for `env` with `slots`, with the target flag if `flag`.
+    pub fn of<E: GoalEnv + ?Sized>(env: &E, slots: GoalSlots, flag: bool) -> Self {
         let spec = env.spec();
         InputLayout {
             obs: spec.observation.flat_dim(),
@@ -88,22 +92,31 @@ impl InputLayout {
                 GoalSlots::Shared => 1,
                 GoalSlots::PerPhase => env.phases().max(1),
             },
+            flag,
         }
+    }
+
+    /// Values per goal slot: goal, goal − achieved, and the flag if any.
+    fn slot_len(&self) -> usize {
+        2 * self.goal + usize::from(self.flag)
     }
 
     /// Length of the input: what the agent's networks are built for.
     pub fn dim(&self) -> usize {
-        self.obs + 2 * self.goal * self.slots
+        self.obs + self.slot_len() * self.slots
     }
 
     /// Write the input for a goal of `phase` into `out` (`phase` past the
-    /// last phase, as after the solving step, uses the last slot).
+    /// last phase, as after the solving step, uses the last slot); `target`
+    /// says whether the goal is the phase's target (the flag, if the layout
+    /// has one).
     pub fn write(
         &self,
         obs: &[f32],
         goal: &[f32],
         achieved: &[f32],
         phase: usize,
+        target: bool,
         out: &mut [f32],
     ) {
         debug_assert_eq!(obs.len(), self.obs);
@@ -112,15 +125,19 @@ impl InputLayout {
         let (o, rest) = out.split_at_mut(self.obs);
         o.copy_from_slice(obs);
         let slot = phase.min(self.slots - 1);
-        for (i, pair) in rest.chunks_exact_mut(2 * self.goal).enumerate() {
+        for (i, pair) in rest.chunks_exact_mut(self.slot_len()).enumerate() {
             if i != slot {
                 pair.fill(0.0);
                 continue;
             }
-            let (g, d) = pair.split_at_mut(self.goal);
+            let (g, rest) = pair.split_at_mut(self.goal);
+            let (d, flag) = rest.split_at_mut(self.goal);
             g.copy_from_slice(goal);
             for ((d, g), a) in d.iter_mut().zip(goal).zip(achieved) {
                 *d = g - a;
+            }
+            if let Some(f) = flag.first_mut() {
+                *f = if target { 1.0 } else { 0.0 };
             }
         }
     }

@@ -89,6 +89,8 @@ pub struct Subtask<'a> {
     /// Where the agent's input carries `goal` ([`super::TrainerConfig::goal_slots`]);
     /// the agent must have been built for the same layout.
     pub goal_slots: GoalSlots,
+    /// The input carries the target flag ([`super::TrainerConfig::target_flag`]).
+    pub target_flag: bool,
 }
 
 /// The goal pursued after a key step ([`Subtask::next_goal`]).
@@ -174,7 +176,7 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
     if task.target {
         env.track_target(&mut goal);
     }
-    let layout = InputLayout::of(&*env, task.goal_slots);
+    let layout = InputLayout::of(&*env, task.goal_slots, task.target_flag);
     let id = layout.dim();
     let mut obs = vec![0.0; od];
     let mut achieved = vec![0.0; gd];
@@ -203,7 +205,7 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
         ok_log.push(env.subgoal_reached(&achieved, &achieved));
     }
     let start_phase = env.phase();
-    layout.write(&obs, &goal, &achieved, start_phase, &mut input);
+    layout.write(&obs, &goal, &achieved, start_phase, task.target, &mut input);
     let mut reward_sum = 0.0;
     let mut result = SubtaskResult {
         steps: task.budget,
@@ -252,9 +254,13 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                         env.pursue(Some(next.goal));
                         env.observe(&mut obs);
                     }
-                    layout.write(&obs, next.goal, &achieved, env.phase(), &mut next_input)
+                    let p = env.phase();
+                    layout.write(&obs, next.goal, &achieved, p, next.target, &mut next_input)
                 }
-                None => layout.write(&obs, &goal, &achieved, start_phase, &mut next_input),
+                None => {
+                    let p = start_phase;
+                    layout.write(&obs, &goal, &achieved, p, task.target, &mut next_input)
+                }
             }
             let terminated = out.terminated || (reached_goal && across.is_none());
             let truncated = !terminated && (out.truncated || step == task.budget || advanced);
@@ -284,7 +290,7 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 });
             }
         } else {
-            layout.write(&obs, &goal, &achieved, start_phase, &mut input);
+            layout.write(&obs, &goal, &achieved, start_phase, task.target, &mut input);
         }
         if out.terminated || out.truncated || reached_goal || advanced {
             result = SubtaskResult {
@@ -360,9 +366,11 @@ fn relabel<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             let a0 = &ach_log[row(gd, t)];
             let a1 = &ach_log[row(gd, t + 1)];
             let p = log.phase;
-            log.layout.write(&obs_log[row(od, t)], g, a0, p, &mut input);
+            // a hindsight goal is reached by distance, as an interior sub-goal
             log.layout
-                .write(&obs_log[row(od, t + 1)], g, a1, p, &mut next_input);
+                .write(&obs_log[row(od, t)], g, a0, p, false, &mut input);
+            log.layout
+                .write(&obs_log[row(od, t + 1)], g, a1, p, false, &mut next_input);
             let reached =
                 log.accepts[t + 1] && env.goal_distance(a1, g) <= env.spec().goal_tolerance;
             let bonus = if reached {
@@ -432,6 +440,7 @@ pub fn flat_episode<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             learn,
             pursue: false,
             goal_slots: GoalSlots::Shared,
+            target_flag: false,
         };
         let r = run_subtask(env, agent, rng, &task, sink);
         out.ret += r.reward;

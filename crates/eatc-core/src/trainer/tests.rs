@@ -772,7 +772,7 @@ fn per_phase_goal_slots_carry_each_phase_goal_in_its_own_slot() {
     tr.train_task().unwrap();
     assert!(tr.agent.seen.iter().all(|(o, _, _, _)| o.len() == 3));
     assert_eq!(
-        InputLayout::of(&tr.env, GoalSlots::PerPhase).dim(),
+        InputLayout::of(&tr.env, GoalSlots::PerPhase, false).dim(),
         5,
         "obs 1 + 2 phases × (goal 1 + difference 1)"
     );
@@ -782,12 +782,19 @@ fn per_phase_goal_slots_carry_each_phase_goal_in_its_own_slot() {
 #[test]
 fn input_layout_puts_a_goal_past_the_last_phase_in_the_last_slot() {
     let env = TwoPhaseLine::new();
-    let layout = InputLayout::of(&env, GoalSlots::PerPhase);
+    let layout = InputLayout::of(&env, GoalSlots::PerPhase, false);
     let mut out = [9.0; 5];
-    layout.write(&[1.0], &[4.0], &[3.0], 7, &mut out);
+    layout.write(&[1.0], &[4.0], &[3.0], 7, true, &mut out);
     assert_eq!(out, [1.0, 0.0, 0.0, 4.0, 1.0]);
     let mut shared = [9.0; 3];
-    InputLayout::of(&env, GoalSlots::Shared).write(&[1.0], &[4.0], &[3.0], 1, &mut shared);
+    InputLayout::of(&env, GoalSlots::Shared, false).write(
+        &[1.0],
+        &[4.0],
+        &[3.0],
+        1,
+        true,
+        &mut shared,
+    );
     let mut plain = [0.0; 3];
     agent_input(&[1.0], &[4.0], &[3.0], &mut plain);
     assert_eq!(shared, plain);
@@ -795,15 +802,53 @@ fn input_layout_puts_a_goal_past_the_last_phase_in_the_last_slot() {
 }
 
 #[test]
+fn the_target_flag_tells_a_phase_target_from_an_interior_sub_goal() {
+    // depth 1 on the two-phase line with the flag: x ⊕ [g, g − x, flag];
+    // the phase targets (8, 2) carry 1, the midpoints (6.5, 5) 0, also in
+    // the input a key step bootstraps into, and the test protocol reads the
+    // same layout
+    let mut tr = line_trainer(NO_EG, 1, 0);
+    tr.cfg.target_flag = true;
+    tr.train_task().unwrap();
+    let seen = &tr.agent.seen;
+    assert!(seen.len() > 10, "{seen:?}");
+    let flag = |input: &[f32]| {
+        if TwoPhaseLine::TARGETS.contains(&input[1]) {
+            1.0
+        } else {
+            0.0
+        }
+    };
+    for (obs, _, next, _) in seen {
+        assert_eq!(obs.len(), 4);
+        assert_eq!(obs[3], flag(obs), "{obs:?}");
+        assert_eq!(next[3], flag(next), "{next:?}");
+    }
+    assert!(seen
+        .iter()
+        .any(|(o, _, n, _)| o[1] == 8.0 && n[1] == 5.0 && n[3] == 0.0));
+    assert!(seen
+        .iter()
+        .any(|(o, _, n, _)| o[1] == 8.0 && n[1] == 2.0 && n[3] == 1.0));
+    assert_eq!(InputLayout::of(&tr.env, GoalSlots::Shared, true).dim(), 4);
+    assert_eq!(InputLayout::of(&tr.env, GoalSlots::PerPhase, true).dim(), 7);
+    let task = crate::Env::spec(&tr.env).suite.task(Split::HeldOutEnv, 0);
+    assert!(tr.eval_task(task, 0).unwrap().success);
+}
+
+#[test]
 fn every_sub_task_tells_the_environment_which_goal_the_agent_pursues() {
     // depth 1 on the two-phase line: per phase an interior midpoint, then the
-    // phase target; the greedy agent reaches each in turn (layer 1, then 0)
+    // phase target; the greedy agent reaches each in turn (layer 1, then 0);
+    // the key step at 8 is told midpoint 5 before its bootstrap input is
+    // observed, and the sub-task for 5 tells it again as it starts
     let mut tr = line_trainer(NO_EG, 1, 0);
     tr.train_task().unwrap();
     let p = &tr.env.pursued;
+    let (g65, g5) = (Some(vec![6.5]), Some(vec![5.0]));
     assert_eq!(
         p,
-        &[Some(vec![6.5]), None, Some(vec![5.0]), None, None, None],
+        &[g65, None, g5.clone(), g5, None, None, None],
         "layer 1: midpoint 6.5, target 8, midpoint 5, target 2; layer 0: the two targets"
     ); // with the shaping kept on the phase targets nothing is pursued
     let mut tr = line_trainer(NO_EG, 1, 0);
