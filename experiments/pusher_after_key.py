@@ -23,7 +23,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from pusher_replay import SCALE, load, unit  # noqa: E402
+from pusher_replay import SCALE, SLOT, check_width, load, unit  # noqa: E402
 
 OFFSETS = (10, 50, 100)
 
@@ -60,6 +60,7 @@ def networks(run):
 def row(run):
     d = load(f"{run}/checkpoint/agent/replay.safetensors")
     o, no = d["obs"], d["next_obs"]
+    check_width(o, run)
     push = o[:, 24] > 0.5
     ee, obj = o[:, 16:18] * SCALE, o[:, 18:20] * SCALE
     gap = np.linalg.norm(ee - obj, axis=1)
@@ -79,7 +80,7 @@ def row(run):
     s = no[keys]
     actor, critic = networks(run)
     act = actor(s)
-    toward = unit(s[:, -4:-2] - s[:, 18:20] * SCALE)
+    toward = unit(s[:, SLOT] - s[:, 18:20] * SCALE)
     drive = np.zeros_like(act)
     drive[:, :2] = toward
     q = [critic(s, u).mean() for u in (act, np.zeros_like(act), drive)]

@@ -28,6 +28,14 @@ import numpy as np
 
 SCALE = 0.5  # observation positions are divided by the map's half side
 EE, OBJ, GOAL, PHASE = slice(16, 18), slice(18, 20), slice(22, 24), 24
+# the goal slot follows the 61 observation values of the default 16 rays; the input is 65
+# values wide, 66 with `trainer.target_flag`
+SLOT = slice(61, 63)
+
+
+def check_width(o, run):
+    if o.shape[1] not in (65, 66):
+        sys.exit(f"{run}: input of {o.shape[1]} values; this script reads the 16-ray layout")
 
 
 def load(path):
@@ -52,7 +60,8 @@ def unit(v):
 def row(run):
     d = load(f"{run}/checkpoint/agent/replay.safetensors")
     o, no = d["obs"], d["next_obs"]
-    slot = o[:, -4:-2]  # the shared goal slot: goal, then goal - achieved
+    check_width(o, run)
+    slot = o[:, SLOT]  # the shared goal slot: goal, then goal - achieved
     ee, obj = o[:, EE] * SCALE, o[:, OBJ] * SCALE
     push = o[:, PHASE] > 0.5
     # the final goal: reaching (phase 0) always observes it; a push-phase transition takes it
