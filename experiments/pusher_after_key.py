@@ -23,7 +23,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from pusher_replay import SCALE, SLOT, check_width, load, unit  # noqa: E402
+from pusher_replay import SCALE, SLOT, check_width, load, print_table, unit  # noqa: E402
 
 OFFSETS = (10, 50, 100)
 
@@ -92,10 +92,7 @@ def main(runs):
     head = ["run", "key steps"]
     head += [f"+{k} steps: end effector to object / object moved (cm)" for k in OFFSETS]
     head += ["Q(actor)", "Q(stand still)", "Q(drive at the goal)", "actor along the push"]
-    print("| " + " | ".join(head) + " |")
-    print("|" + "---|" * len(head))
-    for r in runs:
-        print("| " + " | ".join(row(r)) + " |")
+    print_table(head, (row(r) for r in runs))
 
 
 if __name__ == "__main__":

@@ -116,10 +116,15 @@ def main(runs):
         "near object (final goal)",
         "behind cos (final goal)",
     ]
+    print_table(head, (row(r) for r in runs))
+
+
+def print_table(head, rows):
+    """Print a markdown table: the header `head`, then one line per row of cells."""
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
-    for r in runs:
-        print("| " + " | ".join(row(r)) + " |")
+    for cells in rows:
+        print("| " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
