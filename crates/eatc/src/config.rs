@@ -601,29 +601,29 @@ mod tests {
     #[test]
     fn per_phase_goal_slots_and_the_target_flag_are_refused_for_the_methods_with_their_own_inputs()
     {
+        type Set = fn(&mut RunConfig);
+        let settings: [(&str, Set); 2] = [
+            ("trainer.goal_slots = \"per-phase\"", |c| {
+                c.trainer.goal_slots = GoalSlots::PerPhase
+            }),
+            ("trainer.target_flag = true", |c| {
+                c.trainer.target_flag = true
+            }),
+        ];
         for method in Method::ALL {
-            let mut c = RunConfig::preset_for_env(Preset::Small, "pusher");
-            c.trainer.set_method(method);
-            c.trainer.goal_slots = GoalSlots::PerPhase;
-            match (method.own_protocol(), c.validate()) {
-                (false, Ok(())) => {}
-                (true, Err(e)) => {
-                    let e = format!("{e:#}");
-                    assert!(e.contains("trainer.goal_slots = \"per-phase\""), "{e}");
-                    assert!(e.contains(method.name()), "{e}");
+            for (setting, set) in settings {
+                let mut c = RunConfig::preset_for_env(Preset::Small, "pusher");
+                c.trainer.set_method(method);
+                set(&mut c);
+                match (method.own_protocol(), c.validate()) {
+                    (false, Ok(())) => {}
+                    (true, Err(e)) => {
+                        let e = format!("{e:#}");
+                        assert!(e.contains(setting), "{e}");
+                        assert!(e.contains(method.name()), "{e}");
+                    }
+                    (own, r) => panic!("{method}, {setting}: own protocol {own}, validate {r:?}"),
                 }
-                (own, r) => panic!("{method}: own protocol {own}, validate {r:?}"),
-            }
-            c.trainer.goal_slots = GoalSlots::Shared;
-            c.trainer.target_flag = true;
-            match (method.own_protocol(), c.validate()) {
-                (false, Ok(())) => {}
-                (true, Err(e)) => {
-                    let e = format!("{e:#}");
-                    assert!(e.contains("trainer.target_flag = true"), "{e}");
-                    assert!(e.contains(method.name()), "{e}");
-                }
-                (own, r) => panic!("{method}: own protocol {own}, target flag: {r:?}"),
             }
         }
     }

@@ -132,8 +132,7 @@ pub fn run(cfg: &RunConfig, job: Job<'_>) -> Result<Outcome> {
                 .action
                 .discrete_n()
                 .expect("discrete gridworld actions");
-            let input =
-                InputLayout::of(&env, cfg.trainer.goal_slots, cfg.trainer.target_flag).dim();
+            let input = InputLayout::of_config(&env, &cfg.trainer).dim();
             let make = move |rng: &mut eatc_core::Rng| {
                 DiscreteSac::new(sac_cfg.clone(), input, n, 0, rng)
                     .map_err(|e| agent_error("discrete_sac", "the discrete SAC agent", &e))
@@ -191,7 +190,7 @@ fn continuous<E: Perturbable + Restore + EnvParams + Render + 'static>(
     job: Job<'_>,
 ) -> Result<Outcome> {
     let action = env.spec().action.clone();
-    let input = InputLayout::of(&env, cfg.trainer.goal_slots, cfg.trainer.target_flag).dim();
+    let input = InputLayout::of_config(&env, &cfg.trainer).dim();
     let sac = cfg.sac.clone();
     let make = move |rng: &mut eatc_core::Rng| {
         Sac::new(sac.clone(), input, &action, 0, rng)

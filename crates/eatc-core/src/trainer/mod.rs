@@ -96,6 +96,12 @@ impl InputLayout {
         }
     }
 
+    /// The layout a trainer with `cfg` builds its agent's inputs with
+    /// ([`super::TrainerConfig::goal_slots`], [`super::TrainerConfig::target_flag`]).
+    pub fn of_config<E: GoalEnv + ?Sized>(env: &E, cfg: &TrainerConfig) -> Self {
+        Self::of(env, cfg.goal_slots, cfg.target_flag)
+    }
+
     /// Values per goal slot: goal, goal − achieved, and the flag if any.
     fn slot_len(&self) -> usize {
         2 * self.goal + usize::from(self.flag)

@@ -636,6 +636,11 @@ impl Agent for SlowGreedy {
     }
 }
 
+/// Whether a two-phase-line input (`x ⊕ [g, g − x, …]`) pursues a phase target.
+fn pursues_target(input: &[f32]) -> bool {
+    TwoPhaseLine::TARGETS.contains(&input[1])
+}
+
 fn line_trainer(
     components: Components,
     depth: usize,
@@ -812,13 +817,7 @@ fn the_target_flag_tells_a_phase_target_from_an_interior_sub_goal() {
     tr.train_task().unwrap();
     let seen = &tr.agent.seen;
     assert!(seen.len() > 10, "{seen:?}");
-    let flag = |input: &[f32]| {
-        if TwoPhaseLine::TARGETS.contains(&input[1]) {
-            1.0
-        } else {
-            0.0
-        }
-    };
+    let flag = |input: &[f32]| if pursues_target(input) { 1.0 } else { 0.0 };
     for (obs, _, next, _) in seen {
         assert_eq!(obs.len(), 4);
         assert_eq!(obs[3], flag(obs), "{obs:?}");
@@ -869,7 +868,7 @@ fn every_input_is_observed_after_the_environment_is_told_the_pursued_goal() {
     tr.train_task().unwrap();
     let seen = &tr.agent.seen;
     let shown = |input: &[f32]| {
-        if TwoPhaseLine::TARGETS.contains(&input[1]) {
+        if pursues_target(input) {
             -1.0
         } else {
             input[1]
