@@ -309,6 +309,14 @@ pub struct TrainerConfig {
     /// [`super::InputLayout::dim`] of the same choice.
     #[serde(default)]
     pub target_flag: bool,
+    /// The phases whose path the planner's sub-goals split; `None` (the
+    /// default, and absent from a config file): every phase. A phase left
+    /// out is pursued as its target alone at every layer, with the budget of
+    /// all the layer's segments of that phase, in training and in the test
+    /// protocol, as a flat method pursues it. An index must name a phase of
+    /// the environment.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub subgoal_phases: Option<Vec<usize>>,
 }
 
 impl Default for TrainerConfig {
@@ -336,6 +344,7 @@ impl Default for TrainerConfig {
             subgoal_reward: SubgoalReward::Constant,
             goal_slots: GoalSlots::Shared,
             target_flag: false,
+            subgoal_phases: None,
         }
     }
 }
@@ -348,6 +357,14 @@ impl TrainerConfig {
         } else {
             0
         }
+    }
+
+    /// Whether the planner's sub-goals split phase `p`
+    /// ([`TrainerConfig::subgoal_phases`]).
+    pub fn plans_phase(&self, p: usize) -> bool {
+        self.subgoal_phases
+            .as_ref()
+            .is_none_or(|ps| ps.contains(&p))
     }
 
     /// How learning rollouts store transitions under this config.

@@ -22,6 +22,10 @@ pub(super) struct Item {
     /// Whether it is the phase target (reached when the environment advances
     /// its phase rather than by distance).
     pub target: bool,
+    /// Segments of the layer it stands for (more than one for the target of
+    /// a phase the planner does not split, `TrainerConfig::subgoal_phases`):
+    /// its step budget is this many sub-task budgets.
+    pub span: usize,
 }
 
 /// Per-attempt bookkeeping of a layer: costs per (phase, segment).
@@ -42,17 +46,35 @@ where
     P: Planner,
     G: EnvGenerator,
 {
-    /// The layer-`k` sequence of sub-goals over all phases.
-    pub(super) fn layer_items(trees: &[crate::SubgoalTree], k: usize) -> Vec<Item> {
+    /// The layer-`k` sequence of sub-goals over all phases; a phase that
+    /// `planned` leaves out contributes its target alone, spanning the
+    /// layer's segments of that phase.
+    pub(super) fn layer_items(
+        trees: &[crate::SubgoalTree],
+        k: usize,
+        planned: impl Fn(usize) -> bool,
+    ) -> Vec<Item> {
         let mut items = Vec::new();
         for (phase, tree) in trees.iter().enumerate() {
             let last = 1usize << tree.depth();
+            let segments = tree.layer_segments(k).count();
+            if !planned(phase) {
+                items.push(Item {
+                    phase,
+                    seg: segments - 1,
+                    goal: tree.point(last).to_vec(),
+                    target: true,
+                    span: segments,
+                });
+                continue;
+            }
             for (seg, (_, to)) in tree.layer_segments(k).enumerate() {
                 items.push(Item {
                     phase,
                     seg,
                     goal: tree.point(to).to_vec(),
                     target: to == last,
+                    span: 1,
                 });
             }
         }
@@ -127,6 +149,22 @@ where
     pub(super) fn episode(&mut self, task: TaskRef) -> Result<bool, TrainError> {
         let spec = self.env.spec().clone();
         let gd = spec.goal.flat_dim();
+        if let Some(&p) = self
+            .cfg
+            .subgoal_phases
+            .iter()
+            .flatten()
+            .find(|&&p| p >= self.env.phases())
+        {
+            return Err(TrainError::new(
+                "trainer.subgoal_phases",
+                format!(
+                    "phase {p} is not a phase of `{}`, which has {} (0-based)",
+                    spec.name,
+                    self.env.phases()
+                ),
+            ));
+        }
         let mut obs = vec![0.0; spec.observation.flat_dim()];
         self.env.reset(task, &mut self.state.rng, &mut obs);
         if let Some(t) = self.teacher.as_mut() {
@@ -284,7 +322,7 @@ where
         ctx: &[f32],
     ) -> Result<(bool, LayerCosts), TrainError> {
         let gd = self.env.spec().goal.flat_dim();
-        let mut seq = Self::layer_items(trees, k);
+        let mut seq = Self::layer_items(trees, k, |p| self.cfg.plans_phase(p));
         let uses_eg = self.cfg.components.generator;
         let max_replans = if self.cfg.components.uses_reach() {
             self.cfg.max_replans
@@ -304,7 +342,7 @@ where
         // restore E_0 and s0 (Alg. 5 line 5)
         self.env.restore_state(e0);
         self.env.observe(&mut obs);
-        let budget = subtask_budget(&self.env, k);
+        let layer_budget = subtask_budget(&self.env, k);
         let mut acc: Vec<Vec<Option<f32>>> = vec![vec![None; 1 << k]; phases];
         let mut pending_eg: Option<f32> = None;
         // GeneratorReward::Counterfactual: the unperturbed run's time-cost
@@ -328,6 +366,7 @@ where
                 break; // cannot happen: a phase target is reached only by advancing
             }
             self.env.achieved_goal(&mut achieved);
+            let budget = layer_budget * seq[idx].span;
             let retry = retrying_through.is_some_and(|j| idx <= j);
             if uses_eg && !retry {
                 if let Some(r) = pending_eg.take() {
@@ -451,6 +490,7 @@ where
                         seg: item.seg,
                         goal: g,
                         target: false,
+                        span: 1,
                     },
                 );
                 retrying_through = Some(retrying_through.map_or(idx, |j| j.max(idx)) + 1);
@@ -514,7 +554,7 @@ where
         let unexecuted = if solved {
             0.0
         } else {
-            budget as f32 * (1.0 + self.cfg.failure_penalty)
+            layer_budget as f32 * (1.0 + self.cfg.failure_penalty)
         };
         Ok((
             solved,

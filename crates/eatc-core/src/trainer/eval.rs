@@ -255,7 +255,7 @@ where
                 p,
             )?);
         }
-        let seq = Self::layer_items(&trees, depth);
+        let seq = Self::layer_items(&trees, depth, |p| self.cfg.plans_phase(p));
         let budget = subtask_budget(&self.env, depth);
         let mut ep = EvalEpisode::default();
         let tree: Vec<Vec<Vec<f32>>> = (0..=depth)

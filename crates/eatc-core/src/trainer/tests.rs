@@ -857,6 +857,56 @@ fn every_sub_task_tells_the_environment_which_goal_the_agent_pursues() {
 }
 
 #[test]
+fn a_phase_the_planner_does_not_split_is_pursued_as_its_target_alone() {
+    // depth 1 on the two-phase line with sub-goals in phase 1 only: layer 1
+    // pursues phase 0's target (8) directly, then midpoint 5 and target 2
+    let mut tr = line_trainer(NO_EG, 1, 0);
+    tr.cfg.subgoal_phases = Some(vec![1]);
+    tr.train_task().unwrap();
+    let g5 = Some(vec![5.0]);
+    assert_eq!(
+        tr.env.pursued,
+        [None, g5.clone(), g5, None, None, None],
+        "layer 1: target 8, midpoint 5, target 2; layer 0: the two targets"
+    );
+    // and phase 0 only: midpoint 6.5 and target 8, then target 2 directly
+    let mut tr = line_trainer(NO_EG, 1, 0);
+    tr.cfg.subgoal_phases = Some(vec![0]);
+    tr.train_task().unwrap();
+    assert_eq!(
+        tr.env.pursued,
+        [Some(vec![6.5]), None, None, None, None],
+        "layer 1: midpoint 6.5, target 8, target 2; layer 0: the two targets"
+    );
+    // the target of an unsplit phase has the budget of all its segments: a
+    // dawdler waiting 40 steps (more than one layer-1 budget of 25, less
+    // than the phase's two) still reaches phase 0's target in layer 1
+    let mut tr = line_trainer(NO_EG, 1, 40);
+    tr.cfg.subgoal_phases = Some(vec![1]);
+    tr.cfg.max_replans = 0;
+    tr.train_task().unwrap();
+    let first = tr.state().segments.front().unwrap();
+    assert_eq!((first.layer, first.end.as_slice()), (1, &[8.0][..]));
+    assert!(first.success && first.cost == 43.0, "{first:?}");
+    // the test protocol follows the same sequence (nothing learned, so no
+    // bootstrap input is built at the key step)
+    let mut tr = line_trainer(NO_EG, 1, 0);
+    tr.cfg.subgoal_phases = Some(vec![1]);
+    let task = crate::Env::spec(&tr.env).suite.task(Split::HeldOutEnv, 0);
+    tr.env.pursued.clear();
+    assert!(tr.eval_task(task, 0).unwrap().success);
+    assert_eq!(tr.env.pursued, [None, Some(vec![5.0]), None]);
+    // a phase the environment does not have is an error naming the field
+    let mut tr = line_trainer(NO_EG, 1, 0);
+    tr.cfg.subgoal_phases = Some(vec![2]);
+    let e = tr.train_task().unwrap_err().to_string();
+    assert!(
+        e.contains("trainer.subgoal_phases") && e.contains("phase 2"),
+        "{e}"
+    );
+}
+
+#[test]
 fn every_input_is_observed_after_the_environment_is_told_the_pursued_goal() {
     // the two-phase line observing the goal it is told to pursue (−1 for a
     // phase target) at depth 1: each stored input, the first of a sub-task
