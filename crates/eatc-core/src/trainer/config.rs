@@ -313,8 +313,9 @@ pub struct TrainerConfig {
     /// default, and absent from a config file): every phase. A phase left
     /// out is pursued as its target alone at every layer, with the budget of
     /// all the layer's segments of that phase, in training and in the test
-    /// protocol, as a flat method pursues it. An index must name a phase of
-    /// the environment.
+    /// protocol, as a flat method pursues it, and REACH inserts no midpoint
+    /// into it (a failed target gives the layer up). An index must name a
+    /// phase of the environment.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub subgoal_phases: Option<Vec<usize>>,
 }

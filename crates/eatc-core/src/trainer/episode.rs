@@ -367,6 +367,7 @@ where
             }
             self.env.achieved_goal(&mut achieved);
             let budget = layer_budget * seq[idx].span;
+            let item_phase = seq[idx].phase;
             let retry = retrying_through.is_some_and(|j| idx <= j);
             if uses_eg && !retry {
                 if let Some(r) = pending_eg.take() {
@@ -405,8 +406,10 @@ where
                 .or(paired.then_some(f32::NAN));
             }
             // where REACH restarts if this sub-task fails (Alg. 5 line 27:
-            // s0 is the state the last reached sub-goal left the agent in)
-            let may_retry = max_replans > replans;
+            // s0 is the state the last reached sub-goal left the agent in);
+            // a phase the planner does not split gets no REACH midpoint
+            // either (`TrainerConfig::subgoal_phases`)
+            let may_retry = max_replans > replans && self.cfg.plans_phase(item_phase);
             let s_start = may_retry.then(|| self.env.save_state());
             let item = seq[idx].clone();
             // when this sub-task's phase advances with the task going on

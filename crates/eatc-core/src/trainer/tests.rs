@@ -888,6 +888,15 @@ fn a_phase_the_planner_does_not_split_is_pursued_as_its_target_alone() {
     let first = tr.state().segments.front().unwrap();
     assert_eq!((first.layer, first.end.as_slice()), (1, &[8.0][..]));
     assert!(first.success && first.cost == 43.0, "{first:?}");
+    // REACH inserts no midpoint into an unsplit phase: an agent that never
+    // moves fails phase 0's target at both layers without a retry, where
+    // with every phase split each layer is re-planned twice
+    for (phases, replans) in [(Some(vec![1]), 0), (None, 4)] {
+        let mut tr = line_trainer(NO_EG, 1, 1000);
+        tr.cfg.subgoal_phases = phases;
+        tr.train_task().unwrap();
+        assert_eq!(tr.take_counters().replans, replans);
+    }
     // the test protocol follows the same sequence (nothing learned, so no
     // bootstrap input is built at the key step)
     let mut tr = line_trainer(NO_EG, 1, 0);
