@@ -221,6 +221,7 @@ where
                         goal: &target,
                         target: true,
                         next_goal: None,
+                        next_subgoal: None,
                         budget: chunk,
                         layer: 0,
                         learn: Some(self.trainer.storage()),

@@ -334,6 +334,7 @@ where
                     goal: &g,
                     target: aim_target,
                     next_goal: None,
+                    next_subgoal: None,
                     budget: k,
                     layer: cfg.subgoal_reward_layer,
                     learn,

@@ -116,6 +116,7 @@ fn hunt(
             goal: &target,
             target: true,
             next_goal: None,
+            next_subgoal: None,
             budget,
             layer: 0,
             learn: None,

@@ -92,6 +92,7 @@ fn run_with(
             goal,
             target: false,
             next_goal: None,
+            next_subgoal: None,
             budget: 4,
             layer: 2,
             learn: Some(Storage {

@@ -318,6 +318,13 @@ pub struct TrainerConfig {
     /// phase of the environment.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub subgoal_phases: Option<Vec<usize>>,
+    /// Reaching an interior sub-goal bootstraps into the layer's next goal of
+    /// the same phase (its next sub-goal or the phase target), as a key step
+    /// bootstraps into the next phase, instead of ending as a true terminal:
+    /// the agent's values then price where a sub-goal is reached for what
+    /// follows it. Default false (a reached sub-goal is a terminal).
+    #[serde(default)]
+    pub chain_subgoals: bool,
 }
 
 impl Default for TrainerConfig {
@@ -346,6 +353,7 @@ impl Default for TrainerConfig {
             goal_slots: GoalSlots::Shared,
             target_flag: false,
             subgoal_phases: None,
+            chain_subgoals: false,
         }
     }
 }

@@ -128,6 +128,7 @@ where
                 goal: &item.goal,
                 target: item.target,
                 next_goal: None,
+                next_subgoal: None,
                 budget,
                 layer,
                 learn: Some(Storage {
@@ -423,12 +424,22 @@ where
                     goal: next.goal.as_slice(),
                     target: next.target,
                 });
+            // with chained sub-goals a reached interior sub-goal bootstraps
+            // into the layer's next goal of the same phase
+            let next_subgoal = seq
+                .get(idx + 1)
+                .filter(|next| self.cfg.chain_subgoals && !item.target && next.phase == item.phase)
+                .map(|next| super::NextGoal {
+                    goal: next.goal.as_slice(),
+                    target: next.target,
+                });
             let storage = self.cfg.storage();
             let r = self.run_subtask(&super::Subtask {
                 sample: false,
                 goal: &item.goal,
                 target: item.target,
                 next_goal,
+                next_subgoal,
                 budget,
                 layer: k,
                 learn: Some(storage),

@@ -300,6 +300,7 @@ where
                     goal: &item.goal,
                     target: item.target,
                     next_goal: None,
+                    next_subgoal: None,
                     budget: b,
                     layer: depth,
                     learn: None,

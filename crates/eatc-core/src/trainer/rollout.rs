@@ -14,7 +14,10 @@
 //!   critics see values of order 1 whatever the environment's units.
 //!
 //! Bootstrapping: reaching an interior sub-goal ends its sub-task (a true
-//! terminal for the learner, as in goal-conditioned RL). Advancing the phase
+//! terminal for the learner, as in goal-conditioned RL), unless the caller
+//! names the goal pursued after it ([`Subtask::next_subgoal`],
+//! [`super::TrainerConfig::chain_subgoals`]): then the transition bootstraps
+//! from the next input built with that goal. Advancing the phase
 //! (a key step, whether it is the sub-task's target or is passed on the way to
 //! an interior sub-goal) ends nothing: when the caller names the goal the
 //! agent pursues next ([`Subtask::next_goal`]), the transition bootstraps from
@@ -70,6 +73,13 @@ pub struct Subtask<'a> {
     /// sub-task ever continues from, which only the critic's extrapolation
     /// prices.
     pub next_goal: Option<NextGoal<'a>>,
+    /// For an interior sub-goal: the goal pursued once it is reached, the
+    /// layer's next sub-goal of the same phase or its target
+    /// ([`super::TrainerConfig::chain_subgoals`]). With it the transition
+    /// that reaches the sub-goal bootstraps from the next input built with
+    /// that goal instead of ending as a true terminal; `None`: a reached
+    /// interior sub-goal is a terminal.
+    pub next_subgoal: Option<NextGoal<'a>>,
     /// Step budget.
     pub budget: usize,
     /// Tree layer k (sets the sub-goal reward: 150/2^k, or 150 with
@@ -243,15 +253,18 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             // key step, or one passed on the way to an interior sub-goal)
             // bootstraps into the next goal; a reached interior sub-goal ends
             // its sub-task
-            let across = match task.next_goal {
-                Some(next) if advanced && !out.terminated => Some(next),
+            let across = match (task.next_goal, task.next_subgoal) {
+                (Some(next), _) if advanced && !out.terminated => Some(next),
+                (_, Some(next)) if reached_goal && !out.terminated => Some(next),
                 _ => None,
             };
             match across {
                 Some(next) => {
                     // observed as the next sub-task will start: told its goal
-                    if task.pursue && !next.target {
-                        env.pursue(Some(next.goal));
+                    // (a phase target of the same phase is pursued as `None`;
+                    // after a key step the environment has cleared it itself)
+                    if task.pursue && (!next.target || !advanced) {
+                        env.pursue((!next.target).then_some(next.goal));
                         env.observe(&mut obs);
                     }
                     let p = env.phase();
@@ -263,7 +276,8 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 }
             }
             let terminated = out.terminated || (reached_goal && across.is_none());
-            let truncated = !terminated && (out.truncated || step == task.budget || advanced);
+            let truncated =
+                !terminated && (out.truncated || step == task.budget || advanced || reached_goal);
             let t = Transition {
                 obs: &input,
                 action: &action,
@@ -435,6 +449,7 @@ pub fn flat_episode<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
                 goal: next.as_slice(),
                 target: true,
             }),
+            next_subgoal: None,
             budget,
             layer: 0,
             learn,

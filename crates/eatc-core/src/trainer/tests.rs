@@ -916,6 +916,42 @@ fn a_phase_the_planner_does_not_split_is_pursued_as_its_target_alone() {
 }
 
 #[test]
+fn a_chained_sub_goal_bootstraps_into_the_next_goal_of_its_phase() {
+    // depth 1 on the two-phase line, observing the pursued goal (−1 for a
+    // phase target): the step that reaches phase 0's midpoint 6.5 pays the
+    // sub-goal reward; chained, it bootstraps from the input for phase 0's
+    // target 8, observed as that sub-task starts; unchained it is a terminal
+    for chain in [true, false] {
+        let mut tr = line_trainer(NO_EG, 1, 0);
+        tr.env.observe_pursued = true;
+        tr.cfg.chain_subgoals = chain;
+        tr.train_task().unwrap();
+        let seen = &tr.agent.seen;
+        let reach: Vec<_> = seen
+            .iter()
+            .filter(|(o, r, _, _)| o[1] == 6.5 && *r > 0.5)
+            .collect();
+        assert_eq!(reach.len(), 1, "{seen:?}");
+        let (_, _, next, terminated) = reach[0];
+        if chain {
+            assert!(!terminated);
+            assert_eq!((next[0], next[1]), (-1.0, 8.0), "{next:?}");
+        } else {
+            assert!(terminated);
+            assert_eq!((next[0], next[1]), (6.5, 6.5), "{next:?}");
+        }
+        // the key step bootstraps into phase 1 either way, and the final
+        // success stays a terminal
+        assert!(seen
+            .iter()
+            .any(|(o, _, n, t)| o[1] == 8.0 && n[1] == 5.0 && !t));
+        assert!(seen
+            .iter()
+            .any(|(o, r, _, t)| o[1] == 2.0 && *r > 0.5 && *t));
+    }
+}
+
+#[test]
 fn every_input_is_observed_after_the_environment_is_told_the_pursued_goal() {
     // the two-phase line observing the goal it is told to pursue (−1 for a
     // phase target) at depth 1: each stored input, the first of a sub-task
