@@ -154,6 +154,11 @@ pub fn metrics_row(
         ratio(c.subtasks_reached, c.subtasks),
     );
     put(&mut row, "planner/replans", c.replans as f64);
+    put(
+        &mut row,
+        "planner/subgoals_already_reached",
+        c.subgoals_already_reached as f64,
+    );
     put(&mut row, "charts/tasks_seen", c.tasks_seen as f64);
     put(
         &mut row,

@@ -325,6 +325,14 @@ pub struct TrainerConfig {
     /// follows it. Default false (a reached sub-goal is a terminal).
     #[serde(default)]
     pub chain_subgoals: bool,
+    /// An interior sub-goal already within reach when its sub-task would
+    /// start (`GoalEnv::subgoal_reached` of the achieved goal there) is
+    /// skipped, in training and in the test protocol: no sub-task, no reward,
+    /// a segment cost of 0. Without it such a sub-task pays the sub-goal
+    /// reward and ends on its first step whatever the agent does (counted
+    /// either way as `planner/subgoals_already_reached`). Default false.
+    #[serde(default)]
+    pub skip_reached_subgoals: bool,
 }
 
 impl Default for TrainerConfig {
@@ -354,6 +362,7 @@ impl Default for TrainerConfig {
             target_flag: false,
             subgoal_phases: None,
             chain_subgoals: false,
+            skip_reached_subgoals: false,
         }
     }
 }

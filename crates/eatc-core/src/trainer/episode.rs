@@ -369,6 +369,18 @@ where
             self.env.achieved_goal(&mut achieved);
             let budget = layer_budget * seq[idx].span;
             let item_phase = seq[idx].phase;
+            if !seq[idx].target && self.env.subgoal_reached(&achieved, &seq[idx].goal) {
+                self.state.counters.subgoals_already_reached += 1;
+                if self.cfg.skip_reached_subgoals {
+                    // reached at no cost: no sub-task, no proposal, no reward
+                    let item = &seq[idx];
+                    let slot = &mut acc[item.phase][item.seg];
+                    *slot = Some(slot.unwrap_or(0.0));
+                    prev.copy_from_slice(&item.goal);
+                    idx += 1;
+                    continue;
+                }
+            }
             let retry = retrying_through.is_some_and(|j| idx <= j);
             if uses_eg && !retry {
                 if let Some(r) = pending_eg.take() {

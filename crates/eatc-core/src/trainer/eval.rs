@@ -269,6 +269,13 @@ where
             // (the key step) is pursued until the environment advances the
             // phase or the horizon ends it, so the agent is never sent on to
             // the next phase's sub-goals while the environment still waits
+            if self.cfg.skip_reached_subgoals && !item.target {
+                let mut achieved = vec![0.0; gd];
+                self.env.achieved_goal(&mut achieved);
+                if self.env.subgoal_reached(&achieved, &item.goal) {
+                    continue; // already reached: not a sub-task
+                }
+            }
             let b = if item.target { spec.horizon } else { budget };
             let (steps0, ret0) = (ep.steps, ep.ret);
             let mut k = 0;

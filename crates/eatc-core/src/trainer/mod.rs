@@ -197,6 +197,11 @@ pub struct Counters {
     /// `layer_costs`' predicted cost.
     #[serde(default)]
     pub bisect_costs: Vec<f64>,
+    /// Interior sub-goals already within reach (`GoalEnv::subgoal_reached`)
+    /// when their sub-task would start: run, and reached on their first
+    /// step, or skipped with [`TrainerConfig::skip_reached_subgoals`].
+    #[serde(default)]
+    pub subgoals_already_reached: u64,
     /// Sub-tasks attempted and reached.
     pub subtasks: u64,
     /// Sub-tasks reached.

@@ -952,6 +952,26 @@ fn a_chained_sub_goal_bootstraps_into_the_next_goal_of_its_phase() {
 }
 
 #[test]
+fn a_sub_goal_already_within_reach_is_counted_and_skipped_when_asked() {
+    // depth 3 on the two-phase line: phase 0's first bottom-layer sub-goal,
+    // 5.375, lies within the tolerance 0.5 of the start x = 5
+    for skip in [false, true] {
+        let mut tr = line_trainer(NO_EG, 3, 0);
+        tr.cfg.skip_reached_subgoals = skip;
+        tr.train_task().unwrap();
+        let c = tr.take_counters();
+        assert!(c.subgoals_already_reached >= 1, "{c:?}");
+        let pursued = tr.agent.seen.iter().any(|(o, _, _, _)| o[1] == 5.375);
+        assert_eq!(pursued, !skip, "skip {skip}");
+        // the test protocol skips it too
+        let task = crate::Env::spec(&tr.env).suite.task(Split::HeldOutEnv, 0);
+        tr.env.pursued.clear();
+        assert!(tr.eval_task(task, 0).unwrap().success);
+        assert_eq!(tr.env.pursued.contains(&Some(vec![5.375])), !skip);
+    }
+}
+
+#[test]
 fn every_input_is_observed_after_the_environment_is_told_the_pursued_goal() {
     // the two-phase line observing the goal it is told to pursue (−1 for a
     // phase target) at depth 1: each stored input, the first of a sub-task
