@@ -265,10 +265,6 @@ where
             if self.env.phase() > item.phase {
                 continue; // the phase is done: its remaining sub-goals are moot
             }
-            // an interior sub-goal that times out is skipped; the phase target
-            // (the key step) is pursued until the environment advances the
-            // phase or the horizon ends it, so the agent is never sent on to
-            // the next phase's sub-goals while the environment still waits
             if self.cfg.skip_reached_subgoals && !item.target {
                 let mut achieved = vec![0.0; gd];
                 self.env.achieved_goal(&mut achieved);
@@ -276,6 +272,10 @@ where
                     continue; // already reached: not a sub-task
                 }
             }
+            // an interior sub-goal that times out is skipped; the phase target
+            // (the key step) is pursued until the environment advances the
+            // phase or the horizon ends it, so the agent is never sent on to
+            // the next phase's sub-goals while the environment still waits
             let b = if item.target { spec.horizon } else { budget };
             let (steps0, ret0) = (ep.steps, ep.ret);
             let mut k = 0;

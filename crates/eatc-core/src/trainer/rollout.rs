@@ -252,7 +252,8 @@ pub fn run_subtask_observed<E: GoalEnv + ?Sized, A: Agent + ?Sized>(
             // a phase that advances with the task still going on (a reached
             // key step, or one passed on the way to an interior sub-goal)
             // bootstraps into the next goal; a reached interior sub-goal ends
-            // its sub-task
+            // its sub-task, as a terminal unless it is chained into the next
+            // goal of its phase
             let across = match (task.next_goal, task.next_subgoal) {
                 (Some(next), _) if advanced && !out.terminated => Some(next),
                 (_, Some(next)) if reached_goal && !out.terminated => Some(next),
