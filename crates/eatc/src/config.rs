@@ -693,7 +693,7 @@ mod tests {
             e.contains("line 3") && e.contains("unknown field `episodes`, expected one of `depth`"),
             "{e}"
         );
-        assert!(e.contains("`target_flag`, or `method`"), "{e}");
+        assert!(e.contains("`skip_reached_subgoals`, or `method`"), "{e}");
         let e = err("[trainer]\ncomponents = { planner = false }\n");
         assert!(e.contains("unknown field `components`"), "{e}");
         let e = err("[trainer]\ndepth = \"deep\"\n");
