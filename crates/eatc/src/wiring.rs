@@ -250,6 +250,8 @@ where
     let seed = cfg.run.seed;
     // the settings with the method's components
     let tcfg = cfg.trainer.config().clone();
+    tcfg.validate_for_env(&env.spec().name, env.phases())
+        .map_err(|e| anyhow!(e))?;
     let agent = make_agent(rng).map_err(|e| anyhow!(e))?;
     if let Job::Record {
         dir,

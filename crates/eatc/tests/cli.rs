@@ -214,3 +214,32 @@ fn help_explains_each_subcommand() {
     let out = eatc(&["play", "--help"]);
     assert!(text(&out.stdout).contains("pick"), "{}", text(&out.stdout));
 }
+
+#[test]
+fn a_sub_goal_phase_the_env_lacks_is_an_error_before_training() {
+    let out_dir = tmp("bad-phases");
+    let out = eatc(&[
+        "train",
+        "--env",
+        "gridworld-scavenging",
+        "--method",
+        "eatc",
+        "--preset",
+        "small",
+        "--set",
+        "trainer.subgoal_phases=[7]",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--force",
+    ]);
+    assert!(!out.status.success());
+    let e = text(&out.stderr);
+    assert!(
+        e.contains("trainer.subgoal_phases")
+            && e.contains("phase 7")
+            && e.contains("gridworld-scavenging"),
+        "{e}"
+    );
+    // refused before any step: no metrics were written
+    assert!(!out_dir.join("metrics.csv").exists(), "{e}");
+}

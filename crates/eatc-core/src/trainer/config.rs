@@ -385,6 +385,18 @@ impl TrainerConfig {
             .is_none_or(|ps| ps.contains(&p))
     }
 
+    /// Check the settings that depend on the environment: every phase
+    /// [`TrainerConfig::subgoal_phases`] names is one of the `phases` (0-based)
+    /// of the environment `env_name`. The error names the field and value.
+    pub fn validate_for_env(&self, env_name: &str, phases: usize) -> Result<(), String> {
+        match self.subgoal_phases.iter().flatten().find(|&&p| p >= phases) {
+            Some(p) => Err(format!(
+                "trainer.subgoal_phases: phase {p} is not a phase of `{env_name}`, which has {phases} (0-based)"
+            )),
+            None => Ok(()),
+        }
+    }
+
     /// How learning rollouts store transitions under this config.
     pub fn storage(&self) -> super::Storage {
         super::Storage {

@@ -81,6 +81,16 @@ where
         items
     }
 
+    /// Whether `item` is an interior sub-goal the environment's achieved
+    /// goal is already within reach of ([`crate::GoalEnv::subgoal_reached`]),
+    /// so that its sub-task would end on its first step whatever the agent
+    /// does (a phase target never is: it is reached by the environment
+    /// advancing its phase). `achieved` receives the achieved goal.
+    pub(super) fn already_reached(&self, item: &Item, achieved: &mut [f32]) -> bool {
+        self.env.achieved_goal(achieved);
+        !item.target && self.env.subgoal_reached(achieved, &item.goal)
+    }
+
     /// Run the agent on `task` (see [`super::run_subtask`]); training steps
     /// are counted and shown to the teacher.
     pub(super) fn run_subtask(&mut self, task: &super::Subtask<'_>) -> SubtaskResult {
@@ -150,21 +160,9 @@ where
     pub(super) fn episode(&mut self, task: TaskRef) -> Result<bool, TrainError> {
         let spec = self.env.spec().clone();
         let gd = spec.goal.flat_dim();
-        if let Some(&p) = self
-            .cfg
-            .subgoal_phases
-            .iter()
-            .flatten()
-            .find(|&&p| p >= self.env.phases())
-        {
-            return Err(TrainError::new(
-                "trainer.subgoal_phases",
-                format!(
-                    "phase {p} is not a phase of `{}`, which has {} (0-based)",
-                    spec.name,
-                    self.env.phases()
-                ),
-            ));
+        // a config built in code has not been through the wiring's check
+        if let Err(e) = self.cfg.validate_for_env(&spec.name, self.env.phases()) {
+            return Err(TrainError::new("trainer", e));
         }
         let mut obs = vec![0.0; spec.observation.flat_dim()];
         self.env.reset(task, &mut self.state.rng, &mut obs);
@@ -366,10 +364,9 @@ where
             if self.env.phase() < seq[idx].phase {
                 break; // cannot happen: a phase target is reached only by advancing
             }
-            self.env.achieved_goal(&mut achieved);
             let budget = layer_budget * seq[idx].span;
             let item_phase = seq[idx].phase;
-            if !seq[idx].target && self.env.subgoal_reached(&achieved, &seq[idx].goal) {
+            if self.already_reached(&seq[idx], &mut achieved) {
                 self.state.counters.subgoals_already_reached += 1;
                 if self.cfg.skip_reached_subgoals {
                     // reached at no cost: no sub-task, no proposal, no reward

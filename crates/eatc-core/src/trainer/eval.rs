@@ -261,16 +261,13 @@ where
         let tree: Vec<Vec<Vec<f32>>> = (0..=depth)
             .map(|k| trees.iter().flat_map(|t| t.layer_points(k)).collect())
             .collect();
+        let mut achieved = vec![0.0; gd];
         for item in &seq {
             if self.env.phase() > item.phase {
                 continue; // the phase is done: its remaining sub-goals are moot
             }
-            if self.cfg.skip_reached_subgoals && !item.target {
-                let mut achieved = vec![0.0; gd];
-                self.env.achieved_goal(&mut achieved);
-                if self.env.subgoal_reached(&achieved, &item.goal) {
-                    continue; // already reached: not a sub-task
-                }
+            if self.cfg.skip_reached_subgoals && self.already_reached(item, &mut achieved) {
+                continue; // already reached: not a sub-task
             }
             // an interior sub-goal that times out is skipped; the phase target
             // (the key step) is pursued until the environment advances the
