@@ -15,10 +15,8 @@ Usage: python3 experiments/pusher_free_subgoals.py RUN_DIR...
 """
 import sys
 
-import numpy as np
-
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from pusher_replay import PHASE, SLOT, check_width, load, print_table  # noqa: E402
+from pusher_replay import PHASE, check_width, load, print_table, subtask_starts  # noqa: E402
 
 
 def row(run):
@@ -26,11 +24,7 @@ def row(run):
     o, term = d["obs"], d["terminated"][:, 0] > 0.5
     check_width(o, run)
     push = o[:, PHASE] > 0.5
-    # a transition continues its predecessor's sub-task when the goal slot is unchanged and
-    # the predecessor did not end it
-    same_goal = np.linalg.norm(o[1:, SLOT] - o[:-1, SLOT], axis=1) < 1e-6
-    first = np.ones(len(o), bool)
-    first[1:] = ~(same_goal & ~term[:-1])
+    first = subtask_starts(o, term)
     ends = push & term
     n = int(ends.sum())
     free = int((ends & first).sum())

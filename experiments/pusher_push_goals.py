@@ -26,7 +26,18 @@ import sys
 import numpy as np
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from pusher_replay import EE, GOAL, OBJ, PHASE, SCALE, SLOT, check_width, load, print_table  # noqa: E402
+from pusher_replay import (  # noqa: E402
+    EE,
+    OBJ,
+    PHASE,
+    SCALE,
+    SLOT,
+    check_width,
+    final_goal,
+    load,
+    print_table,
+    subtask_starts,
+)
 
 
 def rows(run):
@@ -36,17 +47,11 @@ def rows(run):
     push = o[:, PHASE] > 0.5
     slot = o[:, SLOT]
     ee, obj, next_obj = o[:, EE] * SCALE, o[:, OBJ] * SCALE, no[:, OBJ] * SCALE
-    final = o[:, GOAL] * SCALE
-    last = np.maximum.accumulate(np.where(~push, np.arange(len(push)), -1))
-    final = np.where((last >= 0)[:, None], final[np.maximum(last, 0)], final)
-    target = np.linalg.norm(slot - final, axis=1) < 1e-4
     # the buffer's first push transitions may belong to an episode whose reaching was overwritten:
     # their final goal is unknown and they are left out
-    known = last >= 0
-    same = np.linalg.norm(slot[1:] - slot[:-1], axis=1) < 1e-6
-    start = np.ones(len(o), bool)
-    start[1:] = ~(same & ~term[:-1])
-    begins = np.flatnonzero(start)
+    final, known = final_goal(o, push)
+    target = np.linalg.norm(slot - final, axis=1) < 1e-4
+    begins = np.flatnonzero(subtask_starts(o, term))
     ends = np.r_[begins[1:], len(o)]
     u = slot - obj
     u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-9)

@@ -57,6 +57,28 @@ def unit(v):
     return v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-9)
 
 
+def final_goal(o, push):
+    """The final goal of each stored transition, and whether it is known. Reaching (phase 0)
+    always observes it; a push-phase transition takes it from the last reaching transition
+    stored before it (the buffer holds transitions in the order they were taken, so this is the
+    same episode's; with `observe_pursued_goal` the push phase's observation shows the pursued
+    sub-goal instead). Push transitions before the buffer's first reaching one keep their own
+    observed goal and are marked unknown."""
+    final = o[:, GOAL] * SCALE
+    last = np.maximum.accumulate(np.where(~push, np.arange(len(push)), -1))
+    final = np.where((last >= 0)[:, None], final[np.maximum(last, 0)], final)
+    return final, last >= 0
+
+
+def subtask_starts(o, term):
+    """Whether each stored transition starts a sub-task: it continues its predecessor's when
+    the goal slot is unchanged and the predecessor did not end it."""
+    same_goal = np.linalg.norm(o[1:, SLOT] - o[:-1, SLOT], axis=1) < 1e-6
+    first = np.ones(len(o), bool)
+    first[1:] = ~(same_goal & ~term[:-1])
+    return first
+
+
 def row(run):
     d = load(f"{run}/checkpoint/agent/replay.safetensors")
     o, no = d["obs"], d["next_obs"]
@@ -64,14 +86,7 @@ def row(run):
     slot = o[:, SLOT]  # the shared goal slot: goal, then goal - achieved
     ee, obj = o[:, EE] * SCALE, o[:, OBJ] * SCALE
     push = o[:, PHASE] > 0.5
-    # the final goal: reaching (phase 0) always observes it; a push-phase transition takes it
-    # from the last reaching transition stored before it (the buffer holds transitions in the
-    # order they were taken, so this is the same episode's; with `observe_pursued_goal` the
-    # push phase's observation shows the pursued sub-goal instead)
-    final = o[:, GOAL] * SCALE
-    last = np.where(~push, np.arange(len(push)), -1)
-    last = np.maximum.accumulate(last)
-    final = np.where((last >= 0)[:, None], final[np.maximum(last, 0)], final)
+    final, _ = final_goal(o, push)
     interior = push & (np.linalg.norm(slot - final, axis=1) > 1e-4)
     step = np.linalg.norm(no[:, OBJ] * SCALE - obj, axis=1)
     angle = np.degrees(
