@@ -121,6 +121,10 @@ struct RenderArgs {
     /// Random-policy steps to take before drawing (0: the start state).
     #[arg(long, default_value_t = 0)]
     steps: usize,
+    /// With `--episode`: record it with a config key changed, `key=value`
+    /// as for `eval --set` (repeatable); nothing is written to the run folder.
+    #[arg(long, value_name = "KEY=VALUE", requires = "episode")]
+    set: Vec<String>,
 }
 
 #[derive(Debug, Args)]
@@ -218,6 +222,14 @@ struct EvalArgs {
     /// only (not hrl, ecological or poet).
     #[arg(long, value_parser = parse_test_actions)]
     actions: Option<eatc_core::trainer::TestActions>,
+    /// Evaluate with a config key changed, `key=value` as for `train --set`
+    /// (repeatable), applied over the run's `config.toml`, e.g.
+    /// `--set trainer.subgoal_phases=[]` (a test tree in no phase) or
+    /// `--set pusher.observe_pursued_goal=false`. Nothing is written to the
+    /// run folder. A key that changes a network's shape fails when the
+    /// checkpoint is loaded.
+    #[arg(long, value_name = "KEY=VALUE")]
+    set: Vec<String>,
 }
 
 fn parse_test_actions(s: &str) -> Result<eatc_core::trainer::TestActions, String> {
@@ -405,10 +417,11 @@ fn render_run(args: &RenderArgs, run: &std::path::Path) -> Result<()> {
 fn record_episode(
     run: &std::path::Path,
     episode: usize,
+    sets: &[String],
     frames: wiring::Recording<'_>,
 ) -> Result<eatc_core::trainer::EvalEpisode> {
     let dir = run_dir::RunDir::open(run)?;
-    let cfg = resume::read_config(&dir)?;
+    let cfg = config_with_sets(&dir, sets)?;
     let job = wiring::Job::Record {
         dir: &dir,
         episode,
@@ -439,7 +452,12 @@ fn wrote_episode(
 /// Animate the trained agent's test episode `episode` of the run folder `run`.
 fn render_episode(args: &RenderArgs, run: &std::path::Path, episode: usize) -> Result<()> {
     let mut frames = Vec::new();
-    let ep = record_episode(run, episode, wiring::Recording::Scenes(&mut frames))?;
+    let ep = record_episode(
+        run,
+        episode,
+        &args.set,
+        wiring::Recording::Scenes(&mut frames),
+    )?;
     draw::save_gif(&frames, &args.out, args.width, 150)?;
     wrote_episode(args, frames.len(), episode, &ep);
     Ok(())
@@ -449,7 +467,7 @@ fn render_episode(args: &RenderArgs, run: &std::path::Path, episode: usize) -> R
 /// as one JSON line per frame ([`wiring::TraceRow`]).
 fn trace_episode(args: &RenderArgs, run: &std::path::Path, episode: usize) -> Result<()> {
     let mut rows = Vec::new();
-    let ep = record_episode(run, episode, wiring::Recording::Trace(&mut rows))?;
+    let ep = record_episode(run, episode, &args.set, wiring::Recording::Trace(&mut rows))?;
     let mut text = String::new();
     for r in &rows {
         text.push_str(&serde_json::to_string(r).context("serialising a trace row")?);
@@ -680,9 +698,29 @@ fn install_stop_handler() -> Result<()> {
     Ok(())
 }
 
+/// The run folder's config with the evaluation's `--set key=value`
+/// overrides applied (nothing is written back). The `run` section is the
+/// folder's identity and cannot be set.
+fn config_with_sets(dir: &run_dir::RunDir, sets: &[String]) -> Result<config::RunConfig> {
+    let cfg = resume::read_config(dir)?;
+    if sets.is_empty() {
+        return Ok(cfg);
+    }
+    if let Some(s) = sets.iter().find(|s| s.trim_start().starts_with("run.")) {
+        bail!(
+            "--set {s}: the `run` section (environment, seed, preset, threads) is the run \
+             folder's own and cannot change at evaluation"
+        );
+    }
+    let cfg = overrides::resolve(&cfg, None, sets)?;
+    cfg.validate()
+        .with_context(|| format!("--set over {}", dir.file("config.toml").display()))?;
+    Ok(cfg)
+}
+
 fn eval_cmd(args: &EvalArgs) -> Result<()> {
     let dir = run_dir::RunDir::open(&args.run)?;
-    let mut cfg = resume::read_config(&dir)?;
+    let mut cfg = config_with_sets(&dir, &args.set)?;
     let tasks = args.episodes.unwrap_or(cfg.trainer.eval_tasks);
     if tasks == 0 {
         bail!(

@@ -137,6 +137,24 @@ fn test_episode_traces(dir: &Path, obs_dim: usize, phases: u64) {
     }
     assert_eq!(phase == phases, said.contains(": solved"), "{said}");
     assert_eq!(write().1, text, "a second trace differs");
+    // the same episode traced with a config key changed for the recording:
+    // the flat protocol starts from the same state
+    let said = record_episode_0(dir, &jsonl, &["--set", "trainer.depth=0"]);
+    let flat = std::fs::read_to_string(&jsonl).unwrap();
+    let first = |t: &str| serde_json::from_str::<Value>(t.lines().next().unwrap()).unwrap();
+    assert_eq!(first(&flat)["obs"], first(&text)["obs"], "{said}");
+    let out = eatc()
+        .args(["render", &dir.display().to_string(), "--episode", "0"])
+        .args([
+            "--set",
+            "trainer.deptj=0",
+            "--out",
+            &jsonl.display().to_string(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("deptj"), "{err}");
     let out = eatc()
         .args(["render", &dir.display().to_string()])
         .args(["--out", &jsonl.display().to_string()])
@@ -372,6 +390,36 @@ fn smoke_run_writes_a_complete_run_folder() {
     ]));
     let flat: Value = serde_json::from_slice(&ev.stdout).unwrap();
     assert_eq!(flat["heldout_task"]["tasks"], 2);
+    // a config key set for the evaluation only: the same flat protocol, and
+    // the run's own config.toml is left as it was
+    let before = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    let ev = run(eatc().args([
+        "eval",
+        &dir.display().to_string(),
+        "--episodes",
+        "2",
+        "--set",
+        "trainer.depth=0",
+    ]));
+    let set: Value = serde_json::from_slice(&ev.stdout).unwrap();
+    assert_eq!(set, flat, "--set trainer.depth=0 is the flat protocol");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("config.toml")).unwrap(),
+        before
+    );
+    for (bad, named) in [
+        ("trainer.deptj=0", "deptj"),
+        ("trainer.depth=deep", "trainer.depth"),
+        ("run.env=pusher", "--set run.env=pusher"),
+    ] {
+        let out = eatc()
+            .args(["eval", &dir.display().to_string(), "--set", bad])
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "--set {bad} was accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(named), "--set {bad}: {err}");
+    }
     let deep = eatc()
         .args(["eval", &dir.display().to_string(), "--depth", "9"])
         .output()
