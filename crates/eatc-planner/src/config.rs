@@ -10,7 +10,11 @@ use serde::{Deserialize, Serialize};
 pub struct PlannerConfig {
     /// Hidden layer sizes of the policy and of the cost model. Default `[64, 64]`.
     pub hidden: Vec<usize>,
-    /// Policy learning rate (Adam). Default 3e-4.
+    /// Policy learning rate (Adam). Default 3e-4. 0 freezes the policy at
+    /// its start, about the bisecting tree (its offset network's last layer
+    /// starts at a hundredth of its drawn scale, bias zero) with noise `exp(init_log_std)`: the planner then proposes
+    /// geometric midpoints, projected onto free space, while its cost model
+    /// still learns (docs/DECISIONS.md, "A frozen planner").
     pub lr: f32,
     /// Cost-model learning rate (Adam). Default 1e-3.
     pub cost_lr: f32,
@@ -125,10 +129,15 @@ impl PlannerConfig {
         if self.hidden.is_empty() || self.hidden.contains(&0) {
             return bad("hidden", format!("{:?}", self.hidden), "non-empty, no zero");
         }
-        for (key, v) in [("lr", self.lr), ("cost_lr", self.cost_lr)] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(key, v, "must be finite and > 0");
-            }
+        if !(self.lr.is_finite() && self.lr >= 0.0) {
+            return bad(
+                "lr",
+                self.lr,
+                "must be finite and >= 0; 0 freezes the policy",
+            );
+        }
+        if !(self.cost_lr.is_finite() && self.cost_lr > 0.0) {
+            return bad("cost_lr", self.cost_lr, "must be finite and > 0");
         }
         for (key, v) in [
             ("init_log_std", self.init_log_std),
@@ -188,8 +197,9 @@ mod tests {
     fn every_bad_value_is_named() {
         PlannerConfig::default().validate().unwrap();
         type Case = (&'static str, fn(&mut PlannerConfig));
-        let cases: [Case; 10] = [
+        let cases: [Case; 11] = [
             ("planner.lr = NaN", |c| c.lr = f32::NAN),
+            ("planner.lr = -0.001", |c| c.lr = -1e-3),
             ("planner.cost_lr = -1", |c| c.cost_lr = -1.0),
             ("planner.max_grad_norm = NaN", |c| {
                 c.max_grad_norm = f32::NAN

@@ -344,6 +344,11 @@ impl PathPlanner {
             };
             loss_v = g.scalar(loss);
             check("policy loss", loss_v, self.book.policy_updates)?;
+            if self.cfg.lr == 0.0 {
+                // a frozen policy (`PlannerConfig::lr` = 0): its loss is still
+                // reported, its weights never move
+                continue;
+            }
             self.pi.zero_grad();
             g.backward(loss, &mut self.pi);
             self.pi.clip_grad_norm(self.cfg.max_grad_norm);
@@ -697,6 +702,70 @@ mod tests {
             without > 3.0 * with,
             "drift {without} without the pull, {with} with"
         );
+    }
+
+    /// `lr = 0` freezes the policy: costs that favour one side move its
+    /// proposals not at all (they do with the default rate), and the cost
+    /// model still learns from the segments.
+    #[test]
+    fn a_zero_learning_rate_freezes_the_policy_but_not_the_cost_model() {
+        let run = |lr: f32| {
+            let (mut p, mut rng) = planner_with(
+                PlannerConfig {
+                    lr,
+                    ..Default::default()
+                },
+                3,
+            );
+            let (a, b) = ([0.1f32, 0.5], [0.9f32, 0.5]);
+            let before = {
+                let mut g = [0.0; 2];
+                p.propose(&a, &b, &[0.0], ActMode::Deterministic, &mut rng, &mut g);
+                g
+            };
+            let cost_before = p.segment_cost(&a, &b, &[0.0]);
+            let segs: Vec<SegmentRecord> = (0..128)
+                .map(|_| SegmentRecord {
+                    start: a.to_vec(),
+                    end: b.to_vec(),
+                    ctx: vec![0.0],
+                    cost: 500.0,
+                    success: true,
+                    layer: 0,
+                })
+                .collect();
+            for _ in 0..300 {
+                let mut mids = Vec::new();
+                for _ in 0..4 {
+                    let mut g = [0.0; 2];
+                    p.propose(&a, &b, &[0.0], ActMode::Explore, &mut rng, &mut g);
+                    // sub-goals above the line are cheap
+                    let cost = 100.0 - 200.0 * (g[1] - 0.5);
+                    mids.push(MidpointSample {
+                        a: a.to_vec(),
+                        b: b.to_vec(),
+                        ctx: vec![0.0],
+                        sample: g.to_vec(),
+                        layer: 1,
+                        cost,
+                    });
+                }
+                p.train(&mids, &segs, &mut rng).unwrap();
+            }
+            let mut after = [0.0; 2];
+            p.propose(&a, &b, &[0.0], ActMode::Deterministic, &mut rng, &mut after);
+            let moved = eatc_core::euclidean(&before, &after);
+            let learnt = (p.segment_cost(&a, &b, &[0.0]) - cost_before).abs();
+            (moved, learnt)
+        };
+        let (frozen, frozen_cost) = run(0.0);
+        let (learning, _) = run(3e-3);
+        assert_eq!(
+            frozen, 0.0,
+            "a frozen policy moved its midpoint by {frozen}"
+        );
+        assert!(learning > 0.01, "the learning policy moved only {learning}");
+        assert!(frozen_cost > 1.0, "the cost model moved only {frozen_cost}");
     }
 
     /// Synthetic segment cost: 100 steps per unit of length, plus a blob of
