@@ -129,13 +129,6 @@ impl PlannerConfig {
         if self.hidden.is_empty() || self.hidden.contains(&0) {
             return bad("hidden", format!("{:?}", self.hidden), "non-empty, no zero");
         }
-        if !(self.lr.is_finite() && self.lr >= 0.0) {
-            return bad(
-                "lr",
-                self.lr,
-                "must be finite and >= 0; 0 freezes the policy",
-            );
-        }
         if !(self.cost_lr.is_finite() && self.cost_lr > 0.0) {
             return bad("cost_lr", self.cost_lr, "must be finite and > 0");
         }
@@ -164,19 +157,22 @@ impl PlannerConfig {
         if self.cost_batch == 0 {
             return bad("cost_batch", 0, "must be >= 1");
         }
-        if !(self.prior_steps_per_unit.is_finite() && self.prior_steps_per_unit >= 0.0) {
-            return bad(
+        for (key, v, zero) in [
+            ("lr", self.lr, "0 freezes the policy"),
+            (
                 "prior_steps_per_unit",
                 self.prior_steps_per_unit,
-                "must be finite and >= 0 (0: 1 / goal tolerance)",
-            );
-        }
-        if !(self.prior_weight.is_finite() && self.prior_weight >= 0.0) {
-            return bad(
+                "0: 1 / goal tolerance",
+            ),
+            (
                 "prior_weight",
                 self.prior_weight,
-                "must be finite and >= 0 (0: no pull toward the midpoint)",
-            );
+                "0: no pull toward the midpoint",
+            ),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(key, v, &format!("must be finite and >= 0; {zero}"));
+            }
         }
         if !(self.max_grad_norm.is_finite() && self.max_grad_norm > 0.0) {
             return bad(

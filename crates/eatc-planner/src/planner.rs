@@ -645,6 +645,27 @@ mod tests {
         assert!((l / s - 1.0).abs() < 0.1, "absolute: {l} vs {s}");
     }
 
+    /// A layer-1 midpoint of (a, b) sampled by `p` (one context value 0),
+    /// charged `cost(sample, rng)`.
+    fn sampled_midpoint(
+        p: &mut PathPlanner,
+        a: &[f32],
+        b: &[f32],
+        rng: &mut Rng,
+        cost: impl FnOnce(&[f32; 2], &mut Rng) -> f32,
+    ) -> MidpointSample {
+        let mut g = [0.0; 2];
+        p.propose(a, b, &[0.0], ActMode::Explore, rng, &mut g);
+        MidpointSample {
+            a: a.to_vec(),
+            b: b.to_vec(),
+            ctx: vec![0.0],
+            sample: g.to_vec(),
+            layer: 1,
+            cost: cost(&g, rng),
+        }
+    }
+
     /// Mean distance of the deterministic proposal from the midpoint after
     /// `updates` REINFORCE updates on costs that are pure noise (independent
     /// of the sub-goal), over a few segments.
@@ -664,16 +685,9 @@ mod tests {
         for _ in 0..updates {
             let mut mids = Vec::new();
             for (a, b) in &segs {
-                let mut g = [0.0; 2];
-                p.propose(a, b, &[0.0], ActMode::Explore, &mut rng, &mut g);
-                mids.push(MidpointSample {
-                    a: a.to_vec(),
-                    b: b.to_vec(),
-                    ctx: vec![0.0],
-                    sample: g.to_vec(),
-                    layer: 1,
-                    cost: 100.0 * rng.random::<f32>(),
-                });
+                mids.push(sampled_midpoint(&mut p, a, b, &mut rng, |_, rng| {
+                    100.0 * rng.random::<f32>()
+                }));
             }
             p.train(&mids, &[], &mut rng).unwrap();
         }
@@ -737,18 +751,10 @@ mod tests {
             for _ in 0..300 {
                 let mut mids = Vec::new();
                 for _ in 0..4 {
-                    let mut g = [0.0; 2];
-                    p.propose(&a, &b, &[0.0], ActMode::Explore, &mut rng, &mut g);
                     // sub-goals above the line are cheap
-                    let cost = 100.0 - 200.0 * (g[1] - 0.5);
-                    mids.push(MidpointSample {
-                        a: a.to_vec(),
-                        b: b.to_vec(),
-                        ctx: vec![0.0],
-                        sample: g.to_vec(),
-                        layer: 1,
-                        cost,
-                    });
+                    mids.push(sampled_midpoint(&mut p, &a, &b, &mut rng, |g, _| {
+                        100.0 - 200.0 * (g[1] - 0.5)
+                    }));
                 }
                 p.train(&mids, &segs, &mut rng).unwrap();
             }
