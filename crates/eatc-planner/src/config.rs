@@ -12,9 +12,10 @@ pub struct PlannerConfig {
     pub hidden: Vec<usize>,
     /// Policy learning rate (Adam). Default 3e-4. 0 freezes the policy at
     /// its start, about the bisecting tree (its offset network's last layer
-    /// starts at a hundredth of its drawn scale, bias zero) with noise `exp(init_log_std)`: the planner then proposes
-    /// geometric midpoints, projected onto free space, while its cost model
-    /// still learns (docs/DECISIONS.md, "A frozen planner").
+    /// starts at a hundredth of its drawn scale, bias zero), with noise
+    /// `exp(init_log_std)`: the planner then proposes geometric midpoints,
+    /// projected onto free space, while its cost model still learns
+    /// (docs/DECISIONS.md, "A frozen planner").
     pub lr: f32,
     /// Cost-model learning rate (Adam). Default 1e-3.
     pub cost_lr: f32,

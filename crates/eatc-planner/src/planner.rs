@@ -732,11 +732,12 @@ mod tests {
                 3,
             );
             let (a, b) = ([0.1f32, 0.5], [0.9f32, 0.5]);
-            let before = {
+            let mean = |p: &mut PathPlanner, rng: &mut Rng| {
                 let mut g = [0.0; 2];
-                p.propose(&a, &b, &[0.0], ActMode::Deterministic, &mut rng, &mut g);
+                p.propose(&a, &b, &[0.0], ActMode::Deterministic, rng, &mut g);
                 g
             };
+            let before = mean(&mut p, &mut rng);
             let cost_before = p.segment_cost(&a, &b, &[0.0]);
             let segs: Vec<SegmentRecord> = (0..128)
                 .map(|_| SegmentRecord {
@@ -758,9 +759,7 @@ mod tests {
                 }
                 p.train(&mids, &segs, &mut rng).unwrap();
             }
-            let mut after = [0.0; 2];
-            p.propose(&a, &b, &[0.0], ActMode::Deterministic, &mut rng, &mut after);
-            let moved = eatc_core::euclidean(&before, &after);
+            let moved = eatc_core::euclidean(&before, &mean(&mut p, &mut rng));
             let learnt = (p.segment_cost(&a, &b, &[0.0]) - cost_before).abs();
             (moved, learnt)
         };
