@@ -72,6 +72,20 @@ pub struct PlannerConfig {
     /// What the policy gradient subtracts from a midpoint's cost
     /// ([`PlannerBaseline`]). Default `layer_mean`.
     pub baseline: PlannerBaseline,
+    /// Guard the proposals: the planner proposes (and explores around) its
+    /// learned mean μ for segment (a, b) only where its cost model prices
+    /// the split below the bisecting one, c_φ(a, μ) + c_φ(μ, b) <
+    /// (1 − `guard_margin`) · (c_φ(a, m) + c_φ(m, b)) with m the midpoint;
+    /// elsewhere it proposes m. The policy still learns from every sample;
+    /// the guard only decides where its mean is used, so a mean that drifts
+    /// on noisy costs cannot send the agent to sub-goals its own cost model
+    /// calls dearer than bisecting ones (docs/DECISIONS.md, "A guarded
+    /// planner"). Default false.
+    pub guard: bool,
+    /// The relative gain over bisection that the cost model must price
+    /// before [`PlannerConfig::guard`] lets the learned mean through, in
+    /// [0, 1). Default 0.05.
+    pub guard_margin: f32,
 }
 
 /// The baseline of the planner's REINFORCE: what is subtracted from the
@@ -116,6 +130,8 @@ impl Default for PlannerConfig {
             max_grad_norm: 1.0,
             prior_weight: 0.1,
             baseline: PlannerBaseline::LayerMean,
+            guard: false,
+            guard_margin: 0.05,
         }
     }
 }
@@ -148,6 +164,9 @@ impl PlannerConfig {
                 self.min_log_std,
                 &format!("must be <= planner.max_log_std = {}", self.max_log_std),
             );
+        }
+        if !(0.0..1.0).contains(&self.guard_margin) {
+            return bad("guard_margin", self.guard_margin, "must be in [0, 1)");
         }
         if !(0.0..1.0).contains(&self.baseline_decay) {
             return bad("baseline_decay", self.baseline_decay, "must be in [0, 1)");
@@ -194,7 +213,7 @@ mod tests {
     fn every_bad_value_is_named() {
         PlannerConfig::default().validate().unwrap();
         type Case = (&'static str, fn(&mut PlannerConfig));
-        let cases: [Case; 11] = [
+        let cases: [Case; 13] = [
             ("planner.lr = NaN", |c| c.lr = f32::NAN),
             ("planner.lr = -0.001", |c| c.lr = -1e-3),
             ("planner.cost_lr = -1", |c| c.cost_lr = -1.0),
@@ -210,6 +229,8 @@ mod tests {
                 c.init_log_std = f32::INFINITY
             }),
             ("planner.min_log_std = 1", |c| c.min_log_std = 1.0),
+            ("planner.guard_margin = 1", |c| c.guard_margin = 1.0),
+            ("planner.guard_margin = NaN", |c| c.guard_margin = f32::NAN),
         ];
         for (want, set) in cases {
             let mut c = PlannerConfig::default();

@@ -16,6 +16,9 @@
 //!   mean per layer, or the cost model's price of the policy's own mean for
 //!   the same segment: [`PlannerBaseline`]), batch-normalised advantages and
 //!   a pull toward the bisecting prior.
+//! - **Guard** (optional, [`PlannerConfig::guard`]): the learned mean is
+//!   proposed only where the cost model prices its split below the
+//!   bisecting one by a margin; elsewhere the midpoint is.
 //! - **Cost model**: an MLP regressing `log(1 + τ)` on D_p's executed
 //!   segments; before enough data, the Euclidean distance scaled to steps.
 //!

@@ -44,6 +44,10 @@ pub struct PathPlanner {
     graph: Graph,
     query: RefCell<Graph>,
     feats: Vec<f32>,
+    /// Proposals since the last `train` call, and how many of them the
+    /// guard ([`PlannerConfig::guard`]) moved to the midpoint.
+    proposed: u64,
+    guarded: u64,
 }
 
 impl std::fmt::Debug for PathPlanner {
@@ -149,6 +153,8 @@ impl PathPlanner {
             graph: Graph::new(Threads::Single),
             query: RefCell::new(Graph::new(Threads::Single)),
             feats: Vec::new(),
+            proposed: 0,
+            guarded: 0,
             cfg,
         })
     }
@@ -222,6 +228,26 @@ impl PathPlanner {
         (0..self.gd())
             .map(|i| (pre_squash(0.5 * (self.norm(i, a[i]) + self.norm(i, b[i]))) + off[i]).tanh())
             .collect()
+    }
+
+    /// The policy's mean at zero offset, the midpoint of (a, b), in the
+    /// normalised goal box.
+    fn normalised_midpoint(&self, a: &[f32], b: &[f32]) -> Vec<f32> {
+        (0..self.gd())
+            .map(|i| pre_squash(0.5 * (self.norm(i, a[i]) + self.norm(i, b[i]))).tanh())
+            .collect()
+    }
+
+    /// Whether the cost model prices the split of segment (a, b) at `mean`
+    /// below the split at `mid` (both normalised) by the guard's margin
+    /// ([`PlannerConfig::guard`]). Before the cost model is in use its
+    /// Euclidean prior decides, under which no split beats the midpoint.
+    fn guard_passes(&self, a: &[f32], b: &[f32], ctx: &[f32], mean: &[f32], mid: &[f32]) -> bool {
+        let via = |g: &[f32]| {
+            let g: Vec<f32> = (0..self.gd()).map(|i| self.denorm(i, g[i])).collect();
+            self.segment_cost(a, &g, ctx) + self.segment_cost(&g, b, ctx)
+        };
+        via(mean) < (1.0 - self.cfg.guard_margin) * via(mid)
     }
 
     fn train_policy(
@@ -416,7 +442,15 @@ impl Planner for PathPlanner {
         rng: &mut Rng,
         out: &mut [f32],
     ) {
-        let mean = self.normalised_mean(a, b, ctx);
+        let mut mean = self.normalised_mean(a, b, ctx);
+        if self.cfg.guard {
+            self.proposed += 1;
+            let mid = self.normalised_midpoint(a, b);
+            if !self.guard_passes(a, b, ctx, &mean, &mid) {
+                self.guarded += 1;
+                mean = mid;
+            }
+        }
         let ls = self.clamped_log_std();
         let scale = self.std_scale(a, b);
         for (i, m) in mean.into_iter().enumerate() {
@@ -449,6 +483,10 @@ impl Planner for PathPlanner {
         rng: &mut Rng,
     ) -> Result<Stats, TrainError> {
         let mut stats = Stats::default();
+        if self.proposed > 0 {
+            stats.set("guarded_rate", self.guarded as f64 / self.proposed as f64);
+            (self.proposed, self.guarded) = (0, 0);
+        }
         if !midpoints.is_empty() {
             self.train_policy(midpoints, &mut stats)?;
         }
@@ -718,6 +756,96 @@ mod tests {
         );
     }
 
+    /// The distance of the guarded (or unguarded) planner's deterministic
+    /// proposals from the midpoints of a few segments after `updates`
+    /// REINFORCE updates on noise midpoint costs, with no pull toward the
+    /// prior, while its cost model learns segment costs of 100 steps per
+    /// unit of length (under which bisecting is as cheap as any split).
+    fn guarded_drift_on_noise(guard: bool, updates: usize) -> f32 {
+        let (mut p, mut rng) = planner_with(
+            PlannerConfig {
+                prior_weight: 0.0,
+                guard,
+                ..Default::default()
+            },
+            7,
+        );
+        let segs = [
+            ([0.1f32, 0.1], [0.9f32, 0.9]),
+            ([0.2, 0.8], [0.8, 0.2]),
+            ([0.5, 0.1], [0.5, 0.9]),
+        ];
+        let data: Vec<SegmentRecord> = (0..512)
+            .map(|_| {
+                let s = [rng.random::<f32>(), rng.random::<f32>()];
+                let e = [rng.random::<f32>(), rng.random::<f32>()];
+                SegmentRecord {
+                    cost: 100.0 * eatc_core::euclidean(&s, &e),
+                    start: s.to_vec(),
+                    end: e.to_vec(),
+                    ctx: vec![0.0],
+                    success: true,
+                    layer: 1,
+                }
+            })
+            .collect();
+        for _ in 0..updates {
+            let mut mids = Vec::new();
+            for (a, b) in &segs {
+                mids.push(sampled_midpoint(&mut p, a, b, &mut rng, |_, rng| {
+                    100.0 * rng.random::<f32>()
+                }));
+            }
+            p.train(&mids, &data, &mut rng).unwrap();
+        }
+        assert!(p.cost_model_active());
+        let mut d = 0.0;
+        for (a, b) in &segs {
+            let (mut g, mut m) = ([0.0; 2], [0.0; 2]);
+            p.propose(a, b, &[0.0], ActMode::Deterministic, &mut rng, &mut g);
+            eatc_core::midpoint(a, b, &mut m);
+            d += eatc_core::euclidean(&g, &m);
+        }
+        d / segs.len() as f32
+    }
+
+    /// A mean that drifts on noise costs does not reach the agent through
+    /// the guard: where the cost model prices no gain over bisecting, the
+    /// guarded planner proposes the midpoint, while the unguarded one
+    /// proposes its drifted mean.
+    #[test]
+    fn the_guard_keeps_the_midpoint_where_the_cost_model_sees_no_gain() {
+        let guarded = guarded_drift_on_noise(true, 20_000);
+        let unguarded = guarded_drift_on_noise(false, 20_000);
+        eprintln!("drift from the midpoint on noise: guarded {guarded}, unguarded {unguarded}");
+        assert!(guarded < 1e-3, "guarded drift {guarded}");
+        assert!(unguarded > 0.03, "unguarded drift {unguarded}");
+    }
+
+    /// The guard does not freeze the planner: where the cost model does
+    /// price a gain (a blob to route round), the guarded planner learns most
+    /// of the detour. Over seeds 0-3 at 400 updates: untrained 342, guarded
+    /// 287, unguarded 255 (at 1,000 updates 287 and 253; with a margin of 0
+    /// the guarded planner reaches 260, but lets a mean drifted on noise
+    /// through, 0.06 off the midpoint where the margin of 0.05 keeps 0).
+    #[test]
+    fn the_guard_lets_a_learned_detour_through() {
+        let mean = |guard: bool, updates: usize| {
+            (0..4)
+                .map(|s| blob_cost_after(PlannerBaseline::CostModel, guard, updates, s))
+                .sum::<f32>()
+                / 4.0
+        };
+        let start = mean(true, 0);
+        let guarded = mean(true, 400);
+        let unguarded = mean(false, 400);
+        eprintln!("blob cost: untrained {start}, guarded {guarded}, unguarded {unguarded}");
+        assert!(
+            guarded < start - 40.0,
+            "guarded planner {start} -> {guarded}"
+        );
+    }
+
     /// `lr = 0` freezes the policy: costs that favour one side move its
     /// proposals not at all (they do with the default rate), and the cost
     /// model still learns from the segments.
@@ -790,11 +918,12 @@ mod tests {
     /// midpoints μ after `updates` REINFORCE updates with `baseline`, on two
     /// segments through the blob, one in an easy and one in a hard
     /// environment (the context flag).
-    fn blob_cost_after(baseline: PlannerBaseline, updates: usize, seed: u64) -> f32 {
+    fn blob_cost_after(baseline: PlannerBaseline, guard: bool, updates: usize, seed: u64) -> f32 {
         let (mut p, mut rng) = planner_with(
             PlannerConfig {
                 lr: 3e-3,
                 baseline,
+                guard,
                 ..Default::default()
             },
             seed,
@@ -861,7 +990,10 @@ mod tests {
     #[test]
     fn a_cost_model_baseline_learns_where_segment_costs_differ() {
         let mean = |b: PlannerBaseline, updates: usize| {
-            (0..4).map(|s| blob_cost_after(b, updates, s)).sum::<f32>() / 4.0
+            (0..4)
+                .map(|s| blob_cost_after(b, false, updates, s))
+                .sum::<f32>()
+                / 4.0
         };
         let start = mean(PlannerBaseline::LayerMean, 0);
         let layer = mean(PlannerBaseline::LayerMean, 400);
