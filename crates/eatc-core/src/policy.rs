@@ -194,7 +194,8 @@ pub struct MidpointSample {
     pub sample: Vec<f32>,
     /// Tree layer the midpoint belongs to (1..=K).
     pub layer: usize,
-    /// c(a, g) + c(g, b), measured where executed, else the cost model's.
+    /// [`Planner::charge`] of c(a, g) and c(g, b) (by default their sum),
+    /// each measured where executed, else the cost model's.
     pub cost: f32,
 }
 
@@ -231,6 +232,14 @@ pub trait Planner {
     /// Predicted time cost of going from `a` to `b` (Euclidean, scaled to
     /// steps, before any data; then the learned c_φ).
     fn segment_cost(&self, a: &[f32], b: &[f32], ctx: &[f32]) -> f32;
+    /// The cost charged to a midpoint whose two child segments cost `left`
+    /// and `right` (docs/DESIGN.md §2 credit assignment). The default is
+    /// their sum, the time cost of the layer's path (paper Eq. 3); a planner
+    /// may charge otherwise (eatc-planner's `balanced` charge prices the
+    /// harder half twice).
+    fn charge(&self, left: f32, right: f32) -> f32 {
+        left + right
+    }
     /// Update π_p on midpoints (with their charged costs) and the cost model on
     /// D_p's segments.
     fn train(

@@ -74,8 +74,9 @@ pub struct PlannerConfig {
     pub baseline: PlannerBaseline,
     /// Guard the proposals: the planner proposes (and explores around) its
     /// learned mean μ for segment (a, b) only where its cost model prices
-    /// the split below the bisecting one, c_φ(a, μ) + c_φ(μ, b) <
-    /// (1 − `guard_margin`) · (c_φ(a, m) + c_φ(m, b)) with m the midpoint;
+    /// the split below the bisecting one by its charge
+    /// ([`PlannerConfig::charge`], by default c_φ(a, μ) + c_φ(μ, b) <
+    /// (1 − `guard_margin`) · (c_φ(a, m) + c_φ(m, b)), m the midpoint);
     /// elsewhere it proposes m. The policy still learns from every sample;
     /// the guard only decides where its mean is used, so a mean that drifts
     /// on noisy costs cannot send the agent to sub-goals its own cost model
@@ -86,6 +87,30 @@ pub struct PlannerConfig {
     /// before [`PlannerConfig::guard`] lets the learned mean through, in
     /// [0, 1). Default 0.05.
     pub guard_margin: f32,
+    /// What a midpoint is charged for its two child segments
+    /// ([`PlannerCharge`]), in the policy gradient and in the guard.
+    /// Default `sum`, the paper's time cost of the layer's path.
+    pub charge: PlannerCharge,
+}
+
+/// How the planner charges a midpoint g of segment (a, b) for the two
+/// segments it makes ([`eatc_core::Planner::charge`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlannerCharge {
+    /// c(a, g) + c(g, b): the time cost of the layer's path (paper Eq. 3).
+    /// Where the agent's cost of a segment grows slower than its length
+    /// (a segment it fails costs its budget whatever its length), a
+    /// midpoint next to one end is cheaper than one in the middle: one half
+    /// is free, the other no dearer than the whole.
+    #[default]
+    Sum,
+    /// 2 · max(c(a, g), c(g, b)): the harder half, twice (the same scale as
+    /// the sum when the halves are equal). Minimised where the two halves
+    /// cost the same and as little as possible: the midpoint under a cost
+    /// proportional to distance, a detour round an obstacle where there is
+    /// one, never a split that leaves one half as hard as the parent.
+    Balanced,
 }
 
 /// The baseline of the planner's REINFORCE: what is subtracted from the
@@ -103,7 +128,8 @@ pub enum PlannerBaseline {
     #[default]
     LayerMean,
     /// The cost model's price of the policy's own mean μ for the same
-    /// segment, c_φ(a, μ) + c_φ(μ, b): the advantage says whether the sample
+    /// segment, charged as the samples are (by default c_φ(a, μ) + c_φ(μ, b)):
+    /// the advantage says whether the sample
     /// did better than the planner's current choice for *this* segment.
     /// Until the cost model is in use (`cost_warmup_steps`), the layer mean.
     CostModel,
@@ -132,6 +158,7 @@ impl Default for PlannerConfig {
             baseline: PlannerBaseline::LayerMean,
             guard: false,
             guard_margin: 0.05,
+            charge: PlannerCharge::Sum,
         }
     }
 }

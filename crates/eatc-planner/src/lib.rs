@@ -42,6 +42,6 @@ mod config;
 mod error;
 mod planner;
 
-pub use config::{PlannerBaseline, PlannerConfig};
+pub use config::{PlannerBaseline, PlannerCharge, PlannerConfig};
 pub use error::PlannerError;
 pub use planner::PathPlanner;

@@ -1,7 +1,7 @@
 //! [`PathPlanner`]: π_p and c_φ on eatc-tensor.
 
 use crate::error::PlannerError;
-use crate::{PlannerBaseline, PlannerConfig};
+use crate::{PlannerBaseline, PlannerCharge, PlannerConfig};
 use eatc_core::{
     ActMode, MidpointSample, Persist, PersistError, Planner, Rng, SegmentRecord, Space, Stats,
     TrainError,
@@ -245,7 +245,7 @@ impl PathPlanner {
     fn guard_passes(&self, a: &[f32], b: &[f32], ctx: &[f32], mean: &[f32], mid: &[f32]) -> bool {
         let via = |g: &[f32]| {
             let g: Vec<f32> = (0..self.gd()).map(|i| self.denorm(i, g[i])).collect();
-            self.segment_cost(a, &g, ctx) + self.segment_cost(&g, b, ctx)
+            self.charge(self.segment_cost(a, &g, ctx), self.segment_cost(&g, b, ctx))
         };
         via(mean) < (1.0 - self.cfg.guard_margin) * via(mid)
     }
@@ -274,8 +274,10 @@ impl PathPlanner {
                         .enumerate()
                         .map(|(i, v)| self.denorm(i, v))
                         .collect();
-                    let base =
-                        self.segment_cost(&m.a, &mu, &m.ctx) + self.segment_cost(&mu, &m.b, &m.ctx);
+                    let base = self.charge(
+                        self.segment_cost(&m.a, &mu, &m.ctx),
+                        self.segment_cost(&mu, &m.b, &m.ctx),
+                    );
                     sum += base;
                     m.cost - base
                 })
@@ -474,6 +476,13 @@ impl Planner for PathPlanner {
         let xin = g.constant(&x, 1, x.len());
         let pred = self.cost_net.forward(&mut g, &self.cost, xin);
         g.scalar(pred).clamp(0.0, 30.0).exp_m1()
+    }
+
+    fn charge(&self, left: f32, right: f32) -> f32 {
+        match self.cfg.charge {
+            PlannerCharge::Sum => left + right,
+            PlannerCharge::Balanced => 2.0 * left.max(right),
+        }
     }
 
     fn train(
@@ -844,6 +853,57 @@ mod tests {
             guarded < start - 40.0,
             "guarded planner {start} -> {guarded}"
         );
+    }
+
+    /// A segment cost that grows with length ever more slowly, 400 (1 −
+    /// exp(−len / 0.2)) steps, as an agent's does when long segments fail at
+    /// their budget.
+    fn saturating_cost(s: &[f32], e: &[f32]) -> f32 {
+        400.0 * (1.0 - (-eatc_core::euclidean(s, e) / 0.2).exp())
+    }
+
+    /// How evenly the planner's deterministic midpoint splits a segment
+    /// (the shorter half's share of the two, 0.5 at the midpoint) after
+    /// `updates` REINFORCE updates on saturating segment costs charged by
+    /// `charge`.
+    fn balance_after(charge: PlannerCharge, updates: usize) -> f32 {
+        let (mut p, mut rng) = planner_with(
+            PlannerConfig {
+                lr: 3e-3,
+                charge,
+                ..Default::default()
+            },
+            5,
+        );
+        let (a, b) = ([0.1f32, 0.5], [0.9f32, 0.5]);
+        for _ in 0..updates {
+            let mids: Vec<MidpointSample> = (0..8)
+                .map(|_| {
+                    let mut m = sampled_midpoint(&mut p, &a, &b, &mut rng, |_, _| 0.0);
+                    let g = m.sample.clone();
+                    m.cost = p.charge(saturating_cost(&a, &g), saturating_cost(&g, &b));
+                    m
+                })
+                .collect();
+            p.train(&mids, &[], &mut rng).unwrap();
+        }
+        let mut g = [0.0; 2];
+        p.propose(&a, &b, &[0.0], ActMode::Deterministic, &mut rng, &mut g);
+        let (l, r) = (eatc_core::euclidean(&a, &g), eatc_core::euclidean(&g, &b));
+        l.min(r) / (l + r)
+    }
+
+    /// Charged the sum of its halves' costs, a planner facing costs that
+    /// saturate with length learns lopsided splits (one half free, the
+    /// other about as hard as the parent); charged the harder half twice,
+    /// it keeps the split even.
+    #[test]
+    fn the_balanced_charge_keeps_splits_even_where_the_sum_makes_them_lopsided() {
+        let sum = balance_after(PlannerCharge::Sum, 600);
+        let balanced = balance_after(PlannerCharge::Balanced, 600);
+        eprintln!("shorter half's share after 600 updates: sum {sum}, balanced {balanced}");
+        assert!(sum < 0.35, "sum charge: {sum}");
+        assert!(balanced > 0.45, "balanced charge: {balanced}");
     }
 
     /// `lr = 0` freezes the policy: costs that favour one side move its

@@ -264,9 +264,14 @@ where
             }
         }
         let planner = &self.planner;
-        let mids = charge_midpoints(&pending, &trees, &measured, &ctx, |a, b| {
-            planner.segment_cost(a, b, &ctx)
-        });
+        let mids = charge_midpoints(
+            &pending,
+            &trees,
+            &measured,
+            &ctx,
+            |a, b| planner.segment_cost(a, b, &ctx),
+            |l, r| planner.charge(l, r),
+        );
         // per-layer measured vs predicted cost of the whole layer path (paper
         // Fig. 5b); a segment the layer never reached counts as failed (or 0
         // when the task was solved first), so the measured cost needs no model
@@ -619,14 +624,16 @@ where
 pub(crate) type Pending = (usize, usize, usize, usize, Vec<f32>);
 
 /// Credit assignment (docs/DESIGN.md §2): a midpoint inserted between (a, b) at layer k
-/// is charged its two child segments of layer k, c(a, g) + c(g, b); a segment's
-/// cost is the measured one where layer k executed it, else `model(a, b)`.
+/// is charged its two child segments of layer k, `charge(c(a, g), c(g, b))` (the
+/// planner's [`Planner::charge`], by default the sum); a segment's cost is the
+/// measured one where layer k executed it, else `model(a, b)`.
 pub(crate) fn charge_midpoints(
     pending: &[Pending],
     trees: &[crate::SubgoalTree],
     measured: &[Vec<Vec<Option<f32>>>],
     ctx: &[f32],
     model: impl Fn(&[f32], &[f32]) -> f32,
+    charge: impl Fn(f32, f32) -> f32,
 ) -> Vec<MidpointSample> {
     let cost = |phase: usize, k: usize, seg: usize, a: &[f32], b: &[f32]| {
         measured
@@ -641,8 +648,10 @@ pub(crate) fn charge_midpoints(
             let tree = &trees[*phase];
             let s = 1usize << (tree.depth() - k);
             let r = m + s;
-            let c = cost(*phase, *k, l / s, tree.point(*l), tree.point(*m))
-                + cost(*phase, *k, m / s, tree.point(*m), tree.point(r));
+            let c = charge(
+                cost(*phase, *k, l / s, tree.point(*l), tree.point(*m)),
+                cost(*phase, *k, m / s, tree.point(*m), tree.point(r)),
+            );
             MidpointSample {
                 a: tree.point(*l).to_vec(),
                 b: tree.point(r).to_vec(),

@@ -447,8 +447,10 @@ where
                     crate::midpoint(&a, &b, &mut m);
                     self.env.project_subgoal(&mut m);
                     let cost = |x: &[f32]| {
-                        self.planner.segment_cost(&a, x, ctx)
-                            + self.planner.segment_cost(x, &b, ctx)
+                        self.planner.charge(
+                            self.planner.segment_cost(&a, x, ctx),
+                            self.planner.segment_cost(x, &b, ctx),
+                        )
                     };
                     if cost(&m) < cost(&g) {
                         g.copy_from_slice(&m);

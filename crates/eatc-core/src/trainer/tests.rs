@@ -67,9 +67,8 @@ fn credit_assignment_charges_both_child_segments() {
         vec![vec![Some(5.0), Some(7.0)]],
         vec![vec![Some(1.0), Some(2.0), None, None]],
     ];
-    let mids = charge_midpoints(&pending, &[t], &measured, &[], |a, b| {
-        10.0 * (a[0] - b[0]).abs()
-    });
+    let model = |a: &[f32], b: &[f32]| 10.0 * (a[0] - b[0]).abs();
+    let mids = charge_midpoints(&pending, &[t.clone()], &measured, &[], model, |l, r| l + r);
     assert_eq!(mids.len(), 3);
     assert_eq!((mids[0].layer, mids[0].cost), (1, 12.0));
     assert_eq!((mids[1].layer, mids[1].cost), (2, 3.0));
@@ -78,6 +77,10 @@ fn credit_assignment_charges_both_child_segments() {
         (mids[2].a.clone(), mids[2].b.clone()),
         (vec![2.0], vec![4.0])
     );
+    // the planner's charge combines the two child costs (here: the harder twice)
+    let balanced = charge_midpoints(&pending, &[t], &measured, &[], model, |l, r| 2.0 * l.max(r));
+    let costs: Vec<f32> = balanced.iter().map(|m| m.cost).collect();
+    assert_eq!(costs, vec![14.0, 4.0, 20.0]);
 }
 
 #[test]
