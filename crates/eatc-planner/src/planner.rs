@@ -226,15 +226,22 @@ impl PathPlanner {
         let off = g.value(off).to_vec();
         self.feats = x;
         (0..self.gd())
-            .map(|i| (pre_squash(0.5 * (self.norm(i, a[i]) + self.norm(i, b[i]))) + off[i]).tanh())
+            .map(|i| (self.pre_midpoint(i, a, b) + off[i]).tanh())
             .collect()
+    }
+
+    /// Coordinate `i` of the midpoint of (a, b) in the normalised goal box,
+    /// before the squashing ([`pre_squash`]): the policy's mean is
+    /// `tanh(pre_midpoint + offset)`.
+    fn pre_midpoint(&self, i: usize, a: &[f32], b: &[f32]) -> f32 {
+        pre_squash(0.5 * (self.norm(i, a[i]) + self.norm(i, b[i])))
     }
 
     /// The policy's mean at zero offset, the midpoint of (a, b), in the
     /// normalised goal box.
     fn normalised_midpoint(&self, a: &[f32], b: &[f32]) -> Vec<f32> {
         (0..self.gd())
-            .map(|i| pre_squash(0.5 * (self.norm(i, a[i]) + self.norm(i, b[i]))).tanh())
+            .map(|i| self.pre_midpoint(i, a, b).tanh())
             .collect()
     }
 
@@ -314,9 +321,7 @@ impl PathPlanner {
             self.features(&m.a, &m.b, &m.ctx, &mut x);
             let s = self.std_scale(&m.a, &m.b);
             for i in 0..gd {
-                mid.push(pre_squash(
-                    0.5 * (self.norm(i, m.a[i]) + self.norm(i, m.b[i])),
-                ));
+                mid.push(self.pre_midpoint(i, &m.a, &m.b));
                 sample.push(self.norm(i, m.sample[i]));
                 inv_scale.push(1.0 / s);
                 log_scale.push(s.ln());
