@@ -59,6 +59,14 @@ pub struct PusherConfig {
     /// of its Table 3 range before it is applied. Default 0.2 (so the Table 3
     /// mutation step, not β, is the binding limit).
     pub eg_beta: f32,
+    /// What the Eq. 5 bound of `eg_beta` limits. `proposal` (the default):
+    /// each generator proposal's change, so successive proposals of one
+    /// episode add up (a layer of five sub-tasks can grow an obstacle by
+    /// five mutation steps). `layout`: also the total change from the layout
+    /// the episode loaded, so every obstacle stays within `±β·max(|min|, |max|)`
+    /// of where the task's environment put it however many proposals an
+    /// episode makes (docs/benchmarks/pusher.md "Environment generator").
+    pub eg_bound: EgBound,
     /// Number of range-finder rays around the base in the observation. Default 16.
     pub n_rays: usize,
     /// Range of the rays in metres (readings are divided by it). Default 0.5.
@@ -96,12 +104,24 @@ impl Default for PusherConfig {
             joint_max_speed: 1.5,
             exploration_scale: 0.3,
             eg_beta: 0.2,
+            eg_bound: EgBound::Proposal,
             n_rays: 16,
             ray_range: 0.5,
             grid_cell: 0.01,
             observe_pursued_goal: true,
         }
     }
+}
+
+/// What the generator's Eq. 5 bound limits ([`PusherConfig::eg_bound`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EgBound {
+    /// Each proposal's change (Δθ of one generator step).
+    #[default]
+    Proposal,
+    /// Each proposal's change and the total change from the episode's layout.
+    Layout,
 }
 
 fn bad(field: &'static str, value: impl std::fmt::Display, reason: &'static str) -> PusherError {

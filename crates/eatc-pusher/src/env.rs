@@ -40,6 +40,9 @@ pub(crate) struct Episode {
     pub task_ref: TaskRef,
     pub task: Task,
     pub theta: Vec<Theta>,
+    /// θ of the layout the episode loaded (or `EnvParams::set_params` set):
+    /// the centre of the generator's band under `EgBound::Layout`.
+    pub layout: Vec<Theta>,
     pub phase: usize,
     pub steps: usize,
     pub prev_dist: f32,
@@ -168,6 +171,7 @@ impl PusherEnv {
             task_ref: first,
             task,
             theta: layout.to_vec(),
+            layout: layout.to_vec(),
             phase: 0,
             steps: 0,
             prev_dist: 0.0,
@@ -300,6 +304,8 @@ impl PusherEnv {
         let (layout, t) = self.suite.get(task);
         self.ep.theta.clear();
         self.ep.theta.extend_from_slice(layout);
+        self.ep.layout.clear();
+        self.ep.layout.extend_from_slice(layout);
         self.ep.task = t;
         self.ep.task_ref = task;
         self.world.sets = self.template.clone();

@@ -7,7 +7,9 @@
 //! obstacles). Each component is scaled by Table 3's mutation step, clipped per
 //! paper Eq. 5 to `±β·max(|min|, |max|)` of its Table 3 range (the paper's
 //! `[β·x_min, β·x_max]` made symmetric so that sizes can shrink as well as grow),
-//! then θ is clipped into Table 3's `[min, max]`. The change is rejected and
+//! then θ is clipped into Table 3's `[min, max]`. With
+//! [`EgBound::Layout`] the same bound also limits the total change from the
+//! episode's layout, so proposals cannot add up beyond it. The change is rejected and
 //! reverted when a moved obstacle would overlap the robot (base or arm), the
 //! object or the goal disc, or when the feasibility check fails; rejections are
 //! counted in [`PusherEnv::perturbation_stats`].
@@ -21,7 +23,7 @@ use crate::observation::{
 };
 use crate::placement::{robot_clear_of_box, CLEARANCE};
 use crate::world::OBJECT_RADIUS;
-use crate::PusherEnv;
+use crate::{EgBound, PusherEnv};
 use eatc_core::{EnvParams, Perturbable, Perturbation, Space};
 
 impl PusherEnv {
@@ -144,7 +146,12 @@ impl PusherEnv {
                 };
                 let bound = eq5_bound(self.config.eg_beta, k);
                 let delta = (bj * table3::STEP[k]).clamp(-bound, bound);
-                let v = (candidate[i][k] + delta).clamp(table3::MIN[k], table3::MAX[k]);
+                let mut v = candidate[i][k] + delta;
+                if self.config.eg_bound == EgBound::Layout {
+                    let centre = self.ep.layout[i][k];
+                    v = v.clamp(centre - bound, centre + bound);
+                }
+                let v = v.clamp(table3::MIN[k], table3::MAX[k]);
                 if v != candidate[i][k] {
                     changed[i] = true;
                 }
@@ -179,7 +186,12 @@ impl EnvParams for PusherEnv {
             .zip(&self.ep.theta)
             .map(|(a, b)| a != b)
             .collect();
-        self.try_apply(&candidate, &changed)
+        let outcome = self.try_apply(&candidate, &changed);
+        if outcome == Perturbation::Accepted {
+            // the environment a method set is the one a generator perturbs
+            self.ep.layout.clone_from(&self.ep.theta);
+        }
+        outcome
     }
 
     /// `[base x, base y, object x, object y, goal x, goal y]` within the

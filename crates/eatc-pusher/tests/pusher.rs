@@ -14,8 +14,8 @@ use eatc_pusher::observation::{
 };
 use eatc_pusher::push::{phase_distance, pre_push_point, PRE_PUSH_OFFSET};
 use eatc_pusher::{
-    arm_clearance, PusherConfig, PusherEnv, PusherError, ScriptedPusher, BASE_RADIUS, GOAL_REWARD,
-    OBJECT_RADIUS,
+    arm_clearance, EgBound, PusherConfig, PusherEnv, PusherError, ScriptedPusher, BASE_RADIUS,
+    GOAL_REWARD, OBJECT_RADIUS,
 };
 
 fn small(seed: u64) -> PusherConfig {
@@ -397,6 +397,71 @@ fn perturbations_respect_bounds_and_feasibility() {
     assert!(accepted > 0);
     let stats = env.perturbation_stats();
     assert_eq!((stats.accepted, stats.reverted), (accepted, reverted));
+}
+
+/// The largest |θ − layout| over all obstacles and components after
+/// 200 proposals leaning toward growing the three nearest obstacles and
+/// moving them along +x, +y from one reset, the same after restoring the
+/// reset's state, and how many of the first 200 were accepted.
+fn drift_from_layout(bound: EgBound) -> (f32, f32, usize) {
+    let mut env = PusherEnv::new(PusherConfig {
+        eg_bound: bound,
+        ..small(12)
+    })
+    .unwrap();
+    let mut rng = rng_from_seed(5);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    env.reset(task(1, 2), &mut rng, &mut obs);
+    let layout = env.obstacles().to_vec();
+    let start = env.save_state();
+    let drift = |now: &[[f32; 4]]| {
+        now.iter()
+            .zip(&layout)
+            .flat_map(|(n, l)| (0..4).map(move |k| (n[k] - l[k]).abs()))
+            .fold(0.0f32, f32::max)
+    };
+    // proposals leaning one way (mean +0.5 per component), as a generator
+    // that keeps growing and shifting obstacles
+    let mut b = vec![0.0; 12];
+    let mut propose = |env: &mut PusherEnv| {
+        let mut accepted = 0;
+        for _ in 0..200 {
+            env.perturbation_space().clone().sample(&mut rng, &mut b);
+            b.iter_mut().for_each(|v| *v = (*v + 0.5).min(1.0));
+            if env.perturb(&b) == Perturbation::Accepted {
+                accepted += 1;
+            }
+        }
+        accepted
+    };
+    let accepted = propose(&mut env);
+    let after = drift(env.obstacles());
+    env.restore_state(&start);
+    // the band is the loaded layout's: restoring the reset state restores it
+    propose(&mut env);
+    (after, drift(env.obstacles()), accepted)
+}
+
+#[test]
+fn the_layout_bound_keeps_every_obstacle_within_eq5_of_its_layout() {
+    // β = 0.2: x, y within ±0.1 m, w, h within ±0.06 m of the layout
+    let band = (0..4)
+        .map(|k| 0.2 * table3::MIN[k].abs().max(table3::MAX[k].abs()))
+        .fold(0.0f32, f32::max);
+    let (layout, again, accepted) = drift_from_layout(EgBound::Layout);
+    assert!(accepted >= 3, "{accepted} proposals accepted");
+    assert!(layout <= band + 1e-6, "drift {layout} > band {band}");
+    assert!(
+        again <= band + 1e-6,
+        "drift {again} after restore > band {band}"
+    );
+    assert!(layout > 0.5 * band, "the band is used ({layout})");
+    // per-proposal bounds let the same proposals add up past the band
+    let (proposal, _, _) = drift_from_layout(EgBound::Proposal);
+    assert!(
+        proposal > band + 0.02,
+        "proposals add up without the layout bound ({proposal} against {band})"
+    );
 }
 
 #[test]

@@ -218,6 +218,14 @@ impl A2c {
             kind.out_dim(),
             rng,
         );
+        if config.policy_init_scale != 1.0 {
+            let out = policy.output_layer();
+            for id in [out.weight, out.bias] {
+                for v in store.value_mut(id) {
+                    *v *= config.policy_init_scale;
+                }
+            }
+        }
         let value = Net::build(&mut store, "value", obs_dim, &config.hidden, grid, 1, rng);
         let log_std = match kind {
             PolicyKind::Gaussian { dim } => Some(store.add(

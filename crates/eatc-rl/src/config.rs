@@ -501,6 +501,16 @@ pub struct A2cConfig {
     pub log_std_init: f32,
     /// Normalise advantages per update. Default `false` (SB3's A2C).
     pub normalize_advantage: bool,
+    /// Factor on the policy network's output layer (weights and bias) after
+    /// PyTorch's default initialisation. Default `1.0` (unchanged). SB3
+    /// initialises its action head with gain 0.01 so that an untrained
+    /// Gaussian policy's mean is ≈ 0 in every state and an untrained
+    /// categorical one is ≈ uniform; at 1.0 the untrained mean is a
+    /// seed-dependent offset of a few tenths per action component, the same
+    /// in most states, which a generator applying several proposals in a row
+    /// turns into a systematic drift (docs/DECISIONS.md "The generator's
+    /// initial proposals", where 0.01 on the pusher is measured).
+    pub policy_init_scale: f32,
 }
 
 impl Default for A2cConfig {
@@ -516,6 +526,7 @@ impl Default for A2cConfig {
             max_grad_norm: Some(0.5),
             log_std_init: 0.0,
             normalize_advantage: false,
+            policy_init_scale: 1.0,
         }
     }
 }
@@ -560,6 +571,12 @@ impl A2cConfig {
             "log_std_init",
             self.log_std_init,
             "must be finite",
+        )?;
+        check(
+            self.policy_init_scale.is_finite() && (0.0..=1.0).contains(&self.policy_init_scale),
+            "policy_init_scale",
+            self.policy_init_scale,
+            "must be in [0, 1]",
         )
     }
 }

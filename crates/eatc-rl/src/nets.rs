@@ -171,6 +171,15 @@ impl Net {
         }
     }
 
+    /// The output layer.
+    pub fn output_layer(&self) -> &Linear {
+        let mlp = match self {
+            Net::Mlp(m) => m,
+            Net::Grid(g) => &g.head,
+        };
+        mlp.layers().last().expect("a net has an output layer")
+    }
+
     /// Output features.
     pub fn out_features(&self) -> usize {
         match self {

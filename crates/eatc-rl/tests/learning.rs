@@ -410,3 +410,47 @@ fn only_terminals_cut_bootstrapping_in_the_learned_values() {
         );
     }
 }
+
+/// The largest |mean| over the components of an untrained 12-dim Gaussian
+/// policy's deterministic action, averaged over 100 random 19-dim states
+/// (the pusher generator's shape), for each of 5 seeds; and the mean over
+/// seeds of the state-averaged mean's largest component (the offset every
+/// proposal shares).
+fn untrained_gaussian_offsets(scale: f32) -> (f32, f32) {
+    let cfg = A2cConfig {
+        policy_init_scale: scale,
+        ..A2cConfig::default()
+    };
+    let (mut largest, mut shared) = (0.0f32, 0.0f32);
+    for seed in 0..5 {
+        let mut rng = eatc_core::rng_from_seed(seed);
+        let mut a2c =
+            A2c::new(cfg.clone(), 19, PolicyKind::Gaussian { dim: 12 }, &mut rng).unwrap();
+        let mut sum = [0.0f32; 12];
+        let mut b = [0.0f32; 12];
+        for _ in 0..100 {
+            let s: Vec<f32> = (0..19).map(|_| rng.random_range(-1.0..1.0)).collect();
+            a2c.act(&s, ActMode::Deterministic, &mut rng, &mut b);
+            for (acc, v) in sum.iter_mut().zip(&b) {
+                *acc += v / 100.0;
+            }
+            largest = largest.max(b.iter().fold(0.0f32, |m, v| m.max(v.abs())));
+        }
+        shared += sum.iter().fold(0.0f32, |m, v| m.max(v.abs())) / 5.0;
+    }
+    (largest, shared)
+}
+
+#[test]
+fn a_small_policy_init_scale_makes_the_untrained_gaussian_mean_neutral() {
+    // PyTorch's default initialisation: every seed's untrained policy shares a
+    // clear offset in some component across states
+    let (_, shared) = untrained_gaussian_offsets(1.0);
+    assert!(shared > 0.1, "default init shares an offset of {shared}");
+    // SB3's 0.01 gain on the action head: ≈ 0 in every state
+    let (largest, shared_small) = untrained_gaussian_offsets(0.01);
+    assert!(
+        largest < 0.02 && shared_small < 0.01,
+        "scaled init: largest |mean| {largest}, shared offset {shared_small}"
+    );
+}

@@ -13,7 +13,7 @@ use eatc_baselines::Method;
 use eatc_core::trainer::{GoalSlots, TrainerConfig};
 use eatc_envgen::EnvGenConfig;
 use eatc_gridworld::GridConfig;
-use eatc_planner::PlannerConfig;
+use eatc_planner::{PlannerCharge, PlannerConfig};
 use eatc_pusher::PusherConfig;
 use eatc_rl::{DiscreteSacConfig, GridNetConfig, SacConfig};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -293,6 +293,14 @@ pub const PUSHER_TARGET_ENTROPY: f32 = 0.0;
 /// passed 6.7 % in 1M (docs/DECISIONS.md "Pusher exploration").
 pub const PUSHER_EXPLORATION_SCALE: f32 = 24.0;
 
+/// The pusher planner's initial log σ (`planner.init_log_std`; −1.5
+/// elsewhere): with the default noise a sub-goal lands centimetres off the
+/// planner's mean, and on the pusher that noise alone cost half of the push
+/// the bisecting reach tree keeps (no-eg, 1M steps: 18.7 % over the last five
+/// evaluations against 36.0 with almost no noise; docs/DECISIONS.md "The
+/// pusher's curriculum defaults").
+pub const PUSHER_PLANNER_INIT_LOG_STD: f32 = -4.0;
+
 /// The gridworld agent's bound on its critics' soft targets
 /// (`discrete_sac.critic_target_bound`): the largest return of the scaled
 /// rewards, 1.014 / (1 − 0.99), rounded up.
@@ -353,7 +361,11 @@ impl RunConfig {
     /// small preset: 0% held-out success in 60k steps without, 5% and 18% on
     /// seeds 0 and 1 with them; docs/DECISIONS.md), and the pusher explores
     /// more: SAC's target entropy [`PUSHER_TARGET_ENTROPY`] and the shaping
-    /// scale [`PUSHER_EXPLORATION_SCALE`].
+    /// scale [`PUSHER_EXPLORATION_SCALE`]. The pusher's curriculum keeps
+    /// the planner's tree to the reach phase (the push pursued as its
+    /// target), runs no REACH retries, and uses the guarded planner with
+    /// the balanced charge and [`PUSHER_PLANNER_INIT_LOG_STD`]:
+    /// docs/DECISIONS.md "The pusher's curriculum defaults".
     pub fn preset_for_env(preset: Preset, env: &str) -> Self {
         let mut c = RunConfig::preset(preset);
         c.run.env = env.to_string();
@@ -367,6 +379,11 @@ impl RunConfig {
         if env == "pusher" {
             c.sac.target_entropy = Some(PUSHER_TARGET_ENTROPY);
             c.pusher.exploration_scale = PUSHER_EXPLORATION_SCALE;
+            c.trainer.subgoal_phases = Some(vec![0]);
+            c.trainer.max_replans = 0;
+            c.planner.guard = true;
+            c.planner.charge = PlannerCharge::Balanced;
+            c.planner.init_log_std = PUSHER_PLANNER_INIT_LOG_STD;
         }
         c
     }
@@ -640,8 +657,17 @@ mod tests {
             let c = RunConfig::preset_for_env(preset, "pusher");
             assert_eq!(c.sac.target_entropy, Some(PUSHER_TARGET_ENTROPY));
             assert_eq!(c.pusher.exploration_scale, PUSHER_EXPLORATION_SCALE);
+            // and its curriculum
+            assert_eq!(c.trainer.subgoal_phases, Some(vec![0]));
+            assert_eq!(c.trainer.max_replans, 0);
+            assert!(c.planner.guard);
+            assert_eq!(c.planner.charge, PlannerCharge::Balanced);
+            assert_eq!(c.planner.init_log_std, PUSHER_PLANNER_INIT_LOG_STD);
             let arm = RunConfig::preset_for_env(preset, "arm");
             assert_eq!(arm.sac.target_entropy, None, "the arm keeps −dim(A)");
+            assert_eq!(arm.trainer.subgoal_phases, None);
+            assert_eq!(arm.trainer.max_replans, 2);
+            assert!(!arm.planner.guard);
         }
         assert_eq!(
             RunConfig::preset_for_env(Preset::Small, "arm")
