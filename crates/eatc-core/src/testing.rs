@@ -385,11 +385,14 @@ pub struct CountingGenerator {
     pub rewards: Vec<(f32, bool)>,
     /// Training calls.
     pub updates: usize,
+    /// The state of every proposal, in order.
+    pub states: Vec<Vec<f32>>,
 }
 
 impl EnvGenerator for CountingGenerator {
-    fn propose(&mut self, _state: &[f32], _mode: ActMode, rng: &mut Rng, b: &mut [f32]) {
+    fn propose(&mut self, state: &[f32], _mode: ActMode, rng: &mut Rng, b: &mut [f32]) {
         self.proposals += 1;
+        self.states.push(state.to_vec());
         for v in b.iter_mut() {
             *v = rng.random_range(-1.0..1.0);
         }

@@ -81,6 +81,35 @@ impl GeneratorReward {
     }
 }
 
+/// When the environment generator proposes within a layer
+/// (docs/DECISIONS.md "When the generator proposes").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GeneratorSchedule {
+    /// The paper's (Alg. 5 line 7): before every sub-task of the layer, so a
+    /// layer of 2^k sub-tasks per phase gets 2^k proposals per phase, each
+    /// rewarded with its own sub-task's r_e. Default.
+    #[default]
+    EverySubtask,
+    /// Once per phase, before the phase's first sub-task: the proposal's
+    /// state holds the phase's target as its goal, and its reward is the
+    /// mean r_e of the phase's sub-tasks. Every layer then perturbs as often
+    /// as a layer without sub-goals, however many sub-goals split a phase.
+    /// Not with `generator_reward = "counterfactual"`, whose unperturbed run
+    /// covers one sub-task.
+    PerPhase,
+}
+
+impl GeneratorSchedule {
+    /// The config spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            GeneratorSchedule::EverySubtask => "every-subtask",
+            GeneratorSchedule::PerPhase => "per-phase",
+        }
+    }
+}
+
 /// What reaching a sub-goal pays the agent (docs/DECISIONS.md "Sub-goal
 /// reward").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -273,6 +302,10 @@ pub struct TrainerConfig {
     pub reward_scale: f32,
     /// The generator's reward. Default `time-cost`.
     pub generator_reward: GeneratorReward,
+    /// When the generator proposes within a layer. Default
+    /// `every-subtask` (the paper's).
+    #[serde(default)]
+    pub generator_schedule: GeneratorSchedule,
     /// Hindsight relabels per stored transition ("future" strategy): 0 = off.
     /// Default 0; see docs/DECISIONS.md for the per-benchmark choice.
     pub hindsight: usize,
@@ -318,6 +351,13 @@ pub struct TrainerConfig {
     /// phase of the environment.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub subgoal_phases: Option<Vec<usize>>,
+    /// The phases whose sub-tasks the generator perturbs; `None` (the
+    /// default, and absent from a config file): every phase. A phase left
+    /// out gets no proposal and its sub-tasks reward none (a change made
+    /// before it still stands: the environment is restored only at the
+    /// layer's start). An index must name a phase of the environment.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generator_phases: Option<Vec<usize>>,
     /// Reaching an interior sub-goal bootstraps into the layer's next goal of
     /// the same phase (its next sub-goal or the phase target), as a key step
     /// bootstraps into the next phase, instead of ending as a true terminal:
@@ -352,6 +392,7 @@ impl Default for TrainerConfig {
             planner_data_capacity: 20_000,
             reward_scale: 1.0 / 150.0,
             generator_reward: GeneratorReward::TimeCost,
+            generator_schedule: GeneratorSchedule::EverySubtask,
             hindsight: 0,
             test_tree: TestTree::Planner,
             test_actions: TestActions::Mean,
@@ -361,6 +402,7 @@ impl Default for TrainerConfig {
             goal_slots: GoalSlots::Shared,
             target_flag: false,
             subgoal_phases: None,
+            generator_phases: None,
             chain_subgoals: false,
             skip_reached_subgoals: false,
         }
@@ -385,16 +427,31 @@ impl TrainerConfig {
             .is_none_or(|ps| ps.contains(&p))
     }
 
+    /// Whether the generator perturbs phase `p`
+    /// ([`TrainerConfig::generator_phases`]).
+    pub fn perturbs_phase(&self, p: usize) -> bool {
+        self.generator_phases
+            .as_ref()
+            .is_none_or(|ps| ps.contains(&p))
+    }
+
     /// Check the settings that depend on the environment: every phase
-    /// [`TrainerConfig::subgoal_phases`] names is one of the `phases` (0-based)
-    /// of the environment `env_name`. The error names the field and value.
+    /// [`TrainerConfig::subgoal_phases`] and
+    /// [`TrainerConfig::generator_phases`] name is one of the `phases`
+    /// (0-based) of the environment `env_name`. The error names the field
+    /// and value.
     pub fn validate_for_env(&self, env_name: &str, phases: usize) -> Result<(), String> {
-        match self.subgoal_phases.iter().flatten().find(|&&p| p >= phases) {
-            Some(p) => Err(format!(
-                "trainer.subgoal_phases: phase {p} is not a phase of `{env_name}`, which has {phases} (0-based)"
-            )),
-            None => Ok(()),
+        for (field, list) in [
+            ("subgoal_phases", &self.subgoal_phases),
+            ("generator_phases", &self.generator_phases),
+        ] {
+            if let Some(p) = list.iter().flatten().find(|&&p| p >= phases) {
+                return Err(format!(
+                    "trainer.{field}: phase {p} is not a phase of `{env_name}`, which has {phases} (0-based)"
+                ));
+            }
         }
+        Ok(())
     }
 
     /// How learning rollouts store transitions under this config.
@@ -446,6 +503,15 @@ impl TrainerConfig {
         }
         if self.eval_tasks == 0 {
             return Err("trainer.eval_tasks = 0 (at least 1 task per split)".into());
+        }
+        if self.generator_schedule == GeneratorSchedule::PerPhase
+            && self.generator_reward == GeneratorReward::Counterfactual
+        {
+            return Err(
+                "trainer.generator_schedule = \"per-phase\" with trainer.generator_reward = \"counterfactual\" \
+                 (its unperturbed run covers one sub-task; use \"time-cost\" or \"completion\")"
+                    .into(),
+            );
         }
         Ok(())
     }

@@ -2,7 +2,7 @@
 //! with the generator and REACH (Alg. 5), and the planner's credit assignment.
 
 use super::{subtask_budget, EpisodeOutcome, SubtaskResult, Trainer};
-use super::{GeneratorReward, LayerSchedule, Storage};
+use super::{GeneratorReward, GeneratorSchedule, LayerSchedule, Storage};
 use crate::{
     ActMode, Agent, EnvGenerator, MidpointSample, Perturbable, Perturbation, Planner, Restore,
     SegmentRecord, TaskRef, TrainError,
@@ -348,7 +348,13 @@ where
         self.env.observe(&mut obs);
         let layer_budget = subtask_budget(&self.env, k);
         let mut acc: Vec<Vec<Option<f32>>> = vec![vec![None; 1 << k]; phases];
-        let mut pending_eg: Option<f32> = None;
+        // the reward of the last proposal, collected over the sub-tasks it
+        // covers (one, or a phase's with `GeneratorSchedule::PerPhase`): sum
+        // and count; the generator receives their mean
+        let mut pending_eg: Option<(f32, usize)> = None;
+        let per_phase = self.cfg.generator_schedule == GeneratorSchedule::PerPhase;
+        // the phase of the last proposal (`GeneratorSchedule::PerPhase`)
+        let mut proposed_phase: Option<usize> = None;
         // GeneratorReward::Counterfactual: the unperturbed run's time-cost
         // reward for the current proposal (NaN: the proposal changed nothing)
         let mut baseline_r_e: Option<f32> = None;
@@ -384,13 +390,31 @@ where
                 }
             }
             let retry = retrying_through.is_some_and(|j| idx <= j);
-            if uses_eg && !retry {
-                if let Some(r) = pending_eg.take() {
+            let perturbed_phase = uses_eg && self.cfg.perturbs_phase(item_phase);
+            let proposes =
+                perturbed_phase && !retry && !(per_phase && proposed_phase == Some(item_phase));
+            if proposes {
+                if let Some((sum, n)) = pending_eg.take() {
+                    let r = sum / n as f32;
+                    eg_return += r as f64;
                     self.generator.reward(r, false);
                 }
+                proposed_phase = Some(item_phase);
+                // the sub-task the proposal is for: this one, or with
+                // `PerPhase` the rest of the phase, up to its target
+                let goal = if per_phase {
+                    &seq[idx..]
+                        .iter()
+                        .take_while(|it| it.phase == item_phase)
+                        .last()
+                        .expect("the current item is of its phase")
+                        .goal
+                } else {
+                    &seq[idx].goal
+                };
                 self.env.perturbation_obs(&mut s_e[..pdim]);
                 s_e[pdim..pdim + gd].copy_from_slice(&prev);
-                s_e[pdim + gd..pdim + 2 * gd].copy_from_slice(&seq[idx].goal);
+                s_e[pdim + gd..pdim + 2 * gd].copy_from_slice(goal);
                 s_e[pdim + 2 * gd..].copy_from_slice(&achieved);
                 self.generator
                     .propose(&s_e, ActMode::Explore, &mut self.state.rng, &mut b);
@@ -480,15 +504,15 @@ where
             if r.reached {
                 self.state.counters.subtasks_reached += 1;
             }
-            if !retry {
+            if perturbed_phase && !retry {
                 let mut r_e = self.cfg.generator_reward.of(r.reached, r.steps, budget);
                 // the paired reward: minus the unperturbed run's; a proposal
                 // that changed nothing (NaN) earns 0
                 if let Some(base) = baseline_r_e.take() {
                     r_e = if base.is_nan() { 0.0 } else { r_e - base };
                 }
-                eg_return += r_e as f64;
-                pending_eg = Some(r_e);
+                let (sum, n) = pending_eg.unwrap_or((0.0, 0));
+                pending_eg = Some((sum + r_e, n + 1));
             }
             let reach = !r.reached && !r.solved && !r.env_ended;
             if let (true, Some(s_start)) = (reach, s_start) {
@@ -551,7 +575,9 @@ where
             }
         }
         if uses_eg {
-            if let Some(r) = pending_eg.take() {
+            if let Some((sum, n)) = pending_eg.take() {
+                let r = sum / n as f32;
+                eg_return += r as f64;
                 self.generator.reward(r, true);
             }
             self.state.counters.eg_return_sum += eg_return;

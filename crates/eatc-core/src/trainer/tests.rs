@@ -669,6 +669,88 @@ fn line_trainer(
     )
 }
 
+/// `GeneratorSchedule::PerPhase` proposes once per phase of a layer, for
+/// the phase's target, and pays each proposal the mean time-cost reward of
+/// its phase's sub-tasks; the paper's schedule proposes before every
+/// sub-task and pays each its own; `generator_phases` limits either to the
+/// phases it names.
+#[test]
+fn the_generator_proposes_per_phase_for_the_phase_mean_and_only_in_its_phases() {
+    let time_cost = |tr: &Trainer<TwoPhaseLine, _, _, _>, s: &SegmentRecord| {
+        GeneratorReward::TimeCost.of(s.success, s.cost as usize, subtask_budget(&tr.env, s.layer))
+    };
+    let mut every = line_trainer(Components::EATC, 2, 0);
+    every.train_task().unwrap();
+    let segs: Vec<_> = every.state().segments.iter().cloned().collect();
+    assert!(segs.len() > 6, "{segs:?}");
+    let paid: Vec<f32> = every.generator.rewards.iter().map(|r| r.0).collect();
+    let own: Vec<f32> = segs.iter().map(|s| time_cost(&every, s)).collect();
+    assert_eq!(every.generator.proposals, segs.len());
+    assert_eq!(paid, own);
+
+    let mut tr = line_trainer(Components::EATC, 2, 0);
+    tr.cfg.generator_schedule = GeneratorSchedule::PerPhase;
+    tr.train_task().unwrap();
+    // three layers (2, 1, 0) of two phases; the greedy agent reaches each
+    let g = &tr.generator;
+    assert_eq!(g.proposals, 6, "{:?}", g.rewards);
+    let last: Vec<bool> = g.rewards.iter().map(|r| r.1).collect();
+    assert_eq!(last, [false, true].repeat(3));
+    // the proposal's goal (after x and the start) is its phase's target
+    let goals: Vec<f32> = g.states.iter().map(|s| s[2]).collect();
+    assert_eq!(goals, TwoPhaseLine::TARGETS.repeat(3));
+    // each layer's sub-tasks split into the two phases' runs, and each
+    // reward is the mean of its run's time-cost rewards
+    let segs: Vec<_> = tr.state().segments.iter().cloned().collect();
+    assert!(segs.len() > 6, "{segs:?}");
+    for (i, k) in [2usize, 1, 0].into_iter().enumerate() {
+        let tc: Vec<f32> = segs
+            .iter()
+            .filter(|s| s.layer == k)
+            .map(|s| time_cost(&tr, s))
+            .collect();
+        let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
+        let (r0, r1) = (g.rewards[2 * i].0, g.rewards[2 * i + 1].0);
+        assert!(
+            (1..tc.len()).any(|j| {
+                (mean(&tc[..j]) - r0).abs() < 1e-6 && (mean(&tc[j..]) - r1).abs() < 1e-6
+            }),
+            "layer {k}: {tc:?} against {r0} {r1}"
+        );
+        assert!(r0 < 0.0 && r1 < 0.0, "reached sub-tasks pay below 0");
+    }
+    // `generator_phases` leaves phase 0 unperturbed: every proposal is for a
+    // phase-1 sub-task (its goal between 8 and 2, below phase 0's start 5
+    // or at its first split point 6.5), one reward each
+    for per_phase in [false, true] {
+        let mut t = line_trainer(Components::EATC, 2, 0);
+        t.cfg.generator_phases = Some(vec![1]);
+        if per_phase {
+            t.cfg.generator_schedule = GeneratorSchedule::PerPhase;
+        }
+        t.train_task().unwrap();
+        let g = &t.generator;
+        let goals: Vec<f32> = g.states.iter().map(|s| s[2]).collect();
+        assert!(g.proposals >= 3, "{goals:?}");
+        assert_eq!(g.rewards.len(), g.proposals);
+        assert!(goals.iter().all(|&x| x <= 5.0 || x == 6.5), "{goals:?}");
+        if per_phase {
+            assert_eq!(goals, [2.0; 3]);
+        }
+        let mut t = line_trainer(Components::EATC, 1, 0);
+        t.cfg.generator_phases = Some(vec![2]);
+        let e = t.train_task().unwrap_err().to_string();
+        assert!(
+            e.contains("trainer.generator_phases") && e.contains("phase 2"),
+            "{e}"
+        );
+    }
+    // with the paired reward the schedule is a configuration error
+    tr.cfg.generator_reward = GeneratorReward::Counterfactual;
+    let e = tr.cfg.validate().unwrap_err();
+    assert!(e.contains("trainer.generator_schedule"), "{e}");
+}
+
 #[test]
 fn test_protocol_waits_for_the_key_step_after_a_timed_out_phase() {
     // the agent dawdles 60 steps: longer than a phase's share of the horizon
