@@ -100,16 +100,6 @@ pub enum GeneratorSchedule {
     PerPhase,
 }
 
-impl GeneratorSchedule {
-    /// The config spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            GeneratorSchedule::EverySubtask => "every-subtask",
-            GeneratorSchedule::PerPhase => "per-phase",
-        }
-    }
-}
-
 /// What reaching a sub-goal pays the agent (docs/DECISIONS.md "Sub-goal
 /// reward").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -422,17 +412,13 @@ impl TrainerConfig {
     /// Whether the planner's sub-goals split phase `p`
     /// ([`TrainerConfig::subgoal_phases`]).
     pub fn plans_phase(&self, p: usize) -> bool {
-        self.subgoal_phases
-            .as_ref()
-            .is_none_or(|ps| ps.contains(&p))
+        names_phase(&self.subgoal_phases, p)
     }
 
     /// Whether the generator perturbs phase `p`
     /// ([`TrainerConfig::generator_phases`]).
     pub fn perturbs_phase(&self, p: usize) -> bool {
-        self.generator_phases
-            .as_ref()
-            .is_none_or(|ps| ps.contains(&p))
+        names_phase(&self.generator_phases, p)
     }
 
     /// Check the settings that depend on the environment: every phase
@@ -515,4 +501,9 @@ impl TrainerConfig {
         }
         Ok(())
     }
+}
+
+/// Whether a phase list (`None`: every phase) names phase `p`.
+fn names_phase(phases: &Option<Vec<usize>>, p: usize) -> bool {
+    phases.as_ref().is_none_or(|ps| ps.contains(&p))
 }
