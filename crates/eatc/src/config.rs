@@ -363,9 +363,10 @@ impl RunConfig {
     /// more: SAC's target entropy [`PUSHER_TARGET_ENTROPY`] and the shaping
     /// scale [`PUSHER_EXPLORATION_SCALE`]. The pusher's curriculum keeps
     /// the planner's tree to the reach phase (the push pursued as its
-    /// target), runs no REACH retries, and uses the guarded planner with
-    /// the balanced charge and [`PUSHER_PLANNER_INIT_LOG_STD`]:
-    /// docs/DECISIONS.md "The pusher's curriculum defaults".
+    /// target), lets the generator perturb the push phase only, runs no
+    /// REACH retries, and uses the guarded planner with the balanced charge
+    /// and [`PUSHER_PLANNER_INIT_LOG_STD`]: docs/DECISIONS.md "The pusher's
+    /// curriculum defaults".
     pub fn preset_for_env(preset: Preset, env: &str) -> Self {
         let mut c = RunConfig::preset(preset);
         c.run.env = env.to_string();
@@ -380,6 +381,7 @@ impl RunConfig {
             c.sac.target_entropy = Some(PUSHER_TARGET_ENTROPY);
             c.pusher.exploration_scale = PUSHER_EXPLORATION_SCALE;
             c.trainer.subgoal_phases = Some(vec![0]);
+            c.trainer.generator_phases = Some(vec![1]);
             c.trainer.max_replans = 0;
             c.planner.guard = true;
             c.planner.charge = PlannerCharge::Balanced;
@@ -659,6 +661,7 @@ mod tests {
             assert_eq!(c.pusher.exploration_scale, PUSHER_EXPLORATION_SCALE);
             // and its curriculum
             assert_eq!(c.trainer.subgoal_phases, Some(vec![0]));
+            assert_eq!(c.trainer.generator_phases, Some(vec![1]));
             assert_eq!(c.trainer.max_replans, 0);
             assert!(c.planner.guard);
             assert_eq!(c.planner.charge, PlannerCharge::Balanced);
@@ -666,6 +669,7 @@ mod tests {
             let arm = RunConfig::preset_for_env(preset, "arm");
             assert_eq!(arm.sac.target_entropy, None, "the arm keeps −dim(A)");
             assert_eq!(arm.trainer.subgoal_phases, None);
+            assert_eq!(arm.trainer.generator_phases, None);
             assert_eq!(arm.trainer.max_replans, 2);
             assert!(!arm.planner.guard);
         }

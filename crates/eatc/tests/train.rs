@@ -519,17 +519,27 @@ fn config_errors_name_the_key() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("gridworld-hunting"));
 }
 
+/// The pusher's generator perturbs the push phase only
+/// (`trainer.generator_phases = [1]`, its default), which an untrained
+/// agent rarely reaches in a 400-step smoke run: these arguments let it
+/// perturb the reach as well, so that the smoke runs show that it proposes.
+fn reach_perturbed(env: &str) -> &'static [&'static str] {
+    if env == "pusher" {
+        &["--set", "trainer.generator_phases=[0,1]"]
+    } else {
+        &[]
+    }
+}
+
 #[test]
 fn every_benchmark_trains_at_the_smoke_preset_with_every_method() {
     for env in ["gridworld-scavenging", "pusher", "arm"] {
         for method in ["eatc", "sac"] {
             let dir = tmp(&format!("{env}-{method}"));
-            run(eatc().args(train_args(env, &dir)).args([
-                "--method",
-                method,
-                "--set",
-                "trainer.total_env_steps=400",
-            ]));
+            run(eatc()
+                .args(train_args(env, &dir))
+                .args(["--method", method, "--set", "trainer.total_env_steps=400"])
+                .args(reach_perturbed(env)));
             let last = metrics(&dir).pop().unwrap();
             let proposals = last["eg/proposals"].as_f64().unwrap();
             assert_eq!(
@@ -606,6 +616,7 @@ fn every_baseline_trains_on_every_benchmark_at_the_smoke_preset() {
                     .args(train_args(env, &dir))
                     .args(["--method", method, "--set", "trainer.total_env_steps=400"])
                     .args(extra)
+                    .args(reach_perturbed(env))
                     .stdout(std::process::Stdio::piped())
                     .stderr(std::process::Stdio::piped())
                     .spawn()
