@@ -280,6 +280,19 @@ pub trait Perturbable: GoalEnv {
         let _ = protected;
         self.perturb(b)
     }
+    /// Whether the environment has a hand-written adversary
+    /// ([`Perturbable::scripted_proposal`]). Default: `false`.
+    fn has_scripted_proposal(&self) -> bool {
+        false
+    }
+    /// Write the hand-written adversary's proposal for the current state
+    /// into `b` (`trainer.generator_policy = "scripted"` uses it in place of
+    /// the learned generator). Only called when
+    /// [`Perturbable::has_scripted_proposal`] is `true`; the default writes
+    /// the space's zero action.
+    fn scripted_proposal(&self, b: &mut [f32]) {
+        b.fill(0.0);
+    }
     /// The current environment parameters θ (flat, as [`EnvParams::params`]
     /// writes them), so the trainer can record what the generator changed for
     /// `eatc render` (paper Fig. 5/9); `None` when not exposed. Default: `None`.

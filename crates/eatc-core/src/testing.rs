@@ -210,6 +210,13 @@ impl Perturbable for PointEnv {
             Perturbation::RevertedInfeasible
         }
     }
+    fn has_scripted_proposal(&self) -> bool {
+        true
+    }
+    /// Moves the obstacle up and to the right as far as one proposal can.
+    fn scripted_proposal(&self, b: &mut [f32]) {
+        b.fill(1.0);
+    }
 }
 
 impl EnvParams for PointEnv {

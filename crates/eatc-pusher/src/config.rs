@@ -67,6 +67,11 @@ pub struct PusherConfig {
     /// of where the task's environment put it however many proposals an
     /// episode makes (docs/benchmarks/pusher.md "Environment generator").
     pub eg_bound: EgBound,
+    /// Which obstacles the generator sees and moves. `base` (the default):
+    /// the three nearest the robot's base. `path`: the three nearest the
+    /// object's straight line to the goal, the ones that can get in the
+    /// push's way (docs/benchmarks/pusher.md "Environment generator").
+    pub eg_select: EgSelect,
     /// Number of range-finder rays around the base in the observation. Default 16.
     pub n_rays: usize,
     /// Range of the rays in metres (readings are divided by it). Default 0.5.
@@ -105,12 +110,24 @@ impl Default for PusherConfig {
             exploration_scale: 0.3,
             eg_beta: 0.2,
             eg_bound: EgBound::Proposal,
+            eg_select: EgSelect::Base,
             n_rays: 16,
             ray_range: 0.5,
             grid_cell: 0.01,
             observe_pursued_goal: true,
         }
     }
+}
+
+/// Which obstacles the generator sees and moves ([`PusherConfig::eg_select`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EgSelect {
+    /// The three obstacles nearest the robot's base.
+    #[default]
+    Base,
+    /// The three obstacles nearest the segment from the object to the goal.
+    Path,
 }
 
 /// What the generator's Eq. 5 bound limits ([`PusherConfig::eg_bound`]).

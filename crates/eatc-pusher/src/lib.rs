@@ -61,7 +61,7 @@ pub mod suite;
 mod task_params;
 mod world;
 
-pub use config::{EgBound, PusherConfig};
+pub use config::{EgBound, EgSelect, PusherConfig};
 pub use env::{
     PerturbationStats, PusherEnv, RobotState, StepTimings, ACTION_DIM, EXPLORATION_UNIT,
     GOAL_REWARD,

@@ -26,7 +26,9 @@
 //!
 //! The current sub-goal is not part of it: the trainer appends it (EnvSpec).
 
-use crate::geometry::{point_box_distance, ray_box, ray_walls, table3, Theta, HALF_MAP};
+use crate::geometry::{
+    point_box_distance, ray_box, ray_walls, segment_box_distance, table3, Theta, HALF_MAP,
+};
 use crate::world::Kin;
 
 /// Obstacles sensed individually (and perturbed by the generator).
@@ -56,9 +58,21 @@ pub const PERTURBATION_OBS_DIM: usize = 7 + 4 * NEAREST;
 /// Indices of the (up to) `NEAREST` obstacles nearest to `p`, nearest first
 /// (ties by index); `usize::MAX` where there are fewer obstacles.
 pub fn nearest_obstacles(p: [f32; 2], theta: &[Theta]) -> [usize; NEAREST] {
+    nearest_by(theta, |t| point_box_distance(p, t))
+}
+
+/// Indices of the (up to) `NEAREST` obstacles nearest to the segment `a`–`b`
+/// (0 for a box the segment crosses), nearest first, ties by index;
+/// `usize::MAX` where there are fewer obstacles.
+pub fn nearest_to_segment(a: [f32; 2], b: [f32; 2], theta: &[Theta]) -> [usize; NEAREST] {
+    nearest_by(theta, |t| segment_box_distance(a, b, t))
+}
+
+/// The `NEAREST` obstacles of smallest `distance`, smallest first.
+fn nearest_by(theta: &[Theta], distance: impl Fn(&Theta) -> f32) -> [usize; NEAREST] {
     let mut best = [(f32::INFINITY, usize::MAX); NEAREST];
     for (i, t) in theta.iter().enumerate() {
-        let d = point_box_distance(p, t);
+        let d = distance(t);
         let mut slot = (d, i);
         for b in best.iter_mut() {
             if slot.0 < b.0 {
@@ -168,13 +182,14 @@ pub fn normalise_theta(t: &Theta) -> [f32; 4] {
 }
 
 /// Write the generator's observation: base, object, goal (metres), phase flag,
-/// then the normalised θ of the 3 obstacles nearest the base (nearest first, the
+/// then the normalised θ of the obstacles `near` the generator moves (the
 /// order of the perturbation's rows; zeros when absent).
 pub(crate) fn write_perturbation_obs(
     k: &Kin,
     goal: [f32; 2],
     phase: usize,
     theta: &[Theta],
+    near: &[usize; NEAREST],
     out: &mut [f32],
 ) {
     out[..7].copy_from_slice(&[
@@ -186,7 +201,7 @@ pub(crate) fn write_perturbation_obs(
         goal[1],
         phase.min(1) as f32,
     ]);
-    for (j, &i) in nearest_obstacles(k.base, theta).iter().enumerate() {
+    for (j, &i) in near.iter().enumerate() {
         let o = &mut out[7 + 4 * j..11 + 4 * j];
         if i == usize::MAX {
             o.fill(0.0);

@@ -2,7 +2,8 @@
 //! for ALP-GMM/POET-style generators ([`EnvParams`]).
 //!
 //! b_t ∈ [−1, 1]^{3×4}: row j is (Δx, Δy, Δw, Δh) of the j-th obstacle nearest
-//! the base (nearest first, the order of the generator's observation; with
+//! the base, or with [`EgSelect::Path`] nearest the object's straight line to
+//! the goal (nearest first, the order of the generator's observation; with
 //! fewer than 3 obstacles the extra rows are ignored, so EG moves 0–3
 //! obstacles). Each component is scaled by Table 3's mutation step, clipped per
 //! paper Eq. 5 to `±β·max(|min|, |max|)` of its Table 3 range (the paper's
@@ -19,14 +20,46 @@
 
 use crate::geometry::{point_box_distance, table3, Theta};
 use crate::observation::{
-    nearest_obstacles, write_perturbation_obs, NEAREST, PERTURBATION_OBS_DIM,
+    nearest_obstacles, nearest_to_segment, write_perturbation_obs, NEAREST, PERTURBATION_OBS_DIM,
 };
 use crate::placement::{robot_clear_of_box, CLEARANCE};
 use crate::world::OBJECT_RADIUS;
-use crate::{EgBound, PusherEnv};
+use crate::{EgBound, EgSelect, PusherEnv};
 use eatc_core::{EnvParams, Perturbable, Perturbation, Space};
 
 impl PusherEnv {
+    /// The obstacles the generator sees and moves, in the order of its
+    /// observation and of the perturbation's rows ([`EgSelect`]); indices
+    /// into [`PusherEnv::obstacles`], `usize::MAX` where there are fewer.
+    pub fn generator_obstacles(&self) -> [usize; NEAREST] {
+        match self.config.eg_select {
+            EgSelect::Base => nearest_obstacles(self.ep.kin.base, &self.ep.theta),
+            EgSelect::Path => {
+                nearest_to_segment(self.ep.kin.object, self.ep.task.goal, &self.ep.theta)
+            }
+        }
+    }
+
+    /// The scripted adversary's proposal ([`Perturbable::scripted_proposal`]):
+    /// each obstacle the generator moves goes one mutation step toward the
+    /// nearest point of the object's straight line to the goal and grows by
+    /// one step in width and height (rows of absent obstacles stay 0).
+    pub fn blocker_proposal(&self, b: &mut [f32]) {
+        let (a, g) = (self.ep.kin.object, self.ep.task.goal);
+        let ab = [g[0] - a[0], g[1] - a[1]];
+        let len2 = (ab[0] * ab[0] + ab[1] * ab[1]).max(1e-9);
+        b.fill(0.0);
+        for (j, &i) in self.generator_obstacles().iter().enumerate() {
+            let Some(t) = self.ep.theta.get(i) else {
+                continue;
+            };
+            let u = (((t[0] - a[0]) * ab[0] + (t[1] - a[1]) * ab[1]) / len2).clamp(0.0, 1.0);
+            let p = [a[0] + u * ab[0], a[1] + u * ab[1]];
+            let row = &mut b[4 * j..4 * j + 4];
+            row.copy_from_slice(&[(p[0] - t[0]).signum(), (p[1] - t[1]).signum(), 1.0, 1.0]);
+        }
+    }
+
     /// Whether obstacle `t` keeps clear of the robot, the object and the goal.
     fn obstacle_clear(&self, t: &Theta) -> bool {
         let k = &self.ep.kin;
@@ -85,6 +118,7 @@ impl Perturbable for PusherEnv {
             self.ep.task.goal,
             self.ep.phase,
             &self.ep.theta,
+            &self.generator_obstacles(),
             out,
         );
     }
@@ -96,6 +130,15 @@ impl Perturbable for PusherEnv {
     fn perturb(&mut self, b: &[f32]) -> Perturbation {
         let (candidate, changed) = self.proposal(b);
         self.try_apply(&candidate, &changed)
+    }
+
+    fn has_scripted_proposal(&self) -> bool {
+        true
+    }
+
+    /// [`PusherEnv::blocker_proposal`].
+    fn scripted_proposal(&self, b: &mut [f32]) {
+        self.blocker_proposal(b);
     }
 
     /// Also reverts ([`Perturbation::RevertedProtected`]) a proposal that
@@ -130,10 +173,7 @@ impl PusherEnv {
         );
         let mut candidate = self.ep.theta.clone();
         let mut changed = vec![false; candidate.len()];
-        for (j, &i) in nearest_obstacles(self.ep.kin.base, &self.ep.theta)
-            .iter()
-            .enumerate()
-        {
+        for (j, &i) in self.generator_obstacles().iter().enumerate() {
             if i == usize::MAX {
                 continue;
             }

@@ -7,15 +7,17 @@ use eatc_core::{
     Shape, Split, TaskRef,
 };
 use eatc_pusher::feasibility::OccupancyGrid;
-use eatc_pusher::geometry::{point_box_distance, table3, wall_clearance, HALF_MAP};
+use eatc_pusher::geometry::{
+    point_box_distance, segment_box_distance, table3, wall_clearance, HALF_MAP,
+};
 use eatc_pusher::observation::{
     obs_dim, BASE_TO_OBJECT, EE_TO_OBJECT, EE_TO_PRE_PUSH, FIXED_DIM, OBJECT_TO_GOAL,
     POSITION_SCALE,
 };
 use eatc_pusher::push::{phase_distance, pre_push_point, PRE_PUSH_OFFSET};
 use eatc_pusher::{
-    arm_clearance, EgBound, PusherConfig, PusherEnv, PusherError, ScriptedPusher, BASE_RADIUS,
-    GOAL_REWARD, OBJECT_RADIUS,
+    arm_clearance, EgBound, EgSelect, PusherConfig, PusherEnv, PusherError, ScriptedPusher,
+    BASE_RADIUS, GOAL_REWARD, OBJECT_RADIUS,
 };
 
 fn small(seed: u64) -> PusherConfig {
@@ -1071,4 +1073,101 @@ fn a_pursued_push_sub_goal_is_the_goal_the_observation_shows() {
         env.pursue(None);
         assert!(near(goals(&env).0, goal), "the target pursued again");
     }
+}
+
+#[test]
+fn the_path_selection_gives_the_generator_the_obstacles_nearest_the_push_line() {
+    let mut env = PusherEnv::new(PusherConfig {
+        eg_select: EgSelect::Path,
+        ..small(3)
+    })
+    .unwrap();
+    let mut rng = rng_from_seed(0);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    let mut s_e = vec![0.0; env.perturbation_obs_dim()];
+    for e in 0..4 {
+        env.reset(task(e, 0), &mut rng, &mut obs);
+        let (a, g) = (env.robot_state().object, env.goal());
+        let mut d: Vec<(f32, usize)> = env
+            .obstacles()
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (segment_box_distance(a, g, t), i))
+            .collect();
+        d.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        let near = env.generator_obstacles();
+        let want: Vec<usize> = d.iter().take(3).map(|x| x.1).collect();
+        assert_eq!(near.to_vec(), want, "environment {e}");
+        // the generator's observation lists the same obstacles, in order
+        env.perturbation_obs(&mut s_e);
+        for (j, &i) in near.iter().enumerate() {
+            let t = env.obstacles()[i];
+            assert!((s_e[7 + 4 * j] * HALF_MAP - t[0]).abs() < 1e-5);
+            assert!((s_e[8 + 4 * j] * HALF_MAP - t[1]).abs() < 1e-5);
+        }
+    }
+}
+
+/// Of the first `envs` held-out environments whose push the obstacle-aware
+/// scripted pusher solves from its key step, how many it fails after the
+/// scripted blocker's proposal there (accepted proposals only).
+fn pushes_the_blocker_stops(select: EgSelect, envs: usize) -> (usize, usize) {
+    let mut env = PusherEnv::new(PusherConfig {
+        eg_select: select,
+        ..PusherConfig::default()
+    })
+    .unwrap();
+    let mut rng = rng_from_seed(0);
+    let mut obs = vec![0.0; env.spec().observation.flat_dim()];
+    let mut act = [0.0; 6];
+    let mut b = [0.0; 12];
+    let finish = |env: &mut PusherEnv, rng: &mut eatc_core::Rng, obs: &mut [f32]| {
+        let mut ctl = ScriptedPusher::new();
+        let mut act = [0.0; 6];
+        loop {
+            ctl.act(env, &mut act);
+            let out = env.step(&act, rng, obs);
+            if out.success || out.terminated || out.truncated {
+                return out.success;
+            }
+        }
+    };
+    let (mut blocked, mut solved) = (0, 0);
+    for e in 0..envs {
+        env.reset(
+            env.spec().suite.task(Split::HeldOutEnv, e),
+            &mut rng,
+            &mut obs,
+        );
+        let mut ctl = ScriptedPusher::new();
+        while env.phase() == 0 && env.steps() < 400 {
+            ctl.act(&env, &mut act);
+            env.step(&act, &mut rng, &mut obs);
+        }
+        if env.phase() == 0 {
+            continue;
+        }
+        let key = env.save_state();
+        if !finish(&mut env, &mut rng, &mut obs) {
+            continue;
+        }
+        env.restore_state(&key);
+        env.blocker_proposal(&mut b);
+        if env.perturb(&b) == Perturbation::Accepted {
+            solved += 1;
+            blocked += usize::from(!finish(&mut env, &mut rng, &mut obs));
+        }
+    }
+    (blocked, solved)
+}
+
+#[test]
+fn the_scripted_blocker_stops_pushes_when_it_moves_the_obstacles_by_the_push_line() {
+    let (path, n_path) = pushes_the_blocker_stops(EgSelect::Path, 30);
+    let (base, n_base) = pushes_the_blocker_stops(EgSelect::Base, 30);
+    assert!(
+        path >= 3 && path > base,
+        "the blocker stopped {path}/{n_path} pushes moving the obstacles by the push line, \
+         {base}/{n_base} moving those by the base"
+    );
 }

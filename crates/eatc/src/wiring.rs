@@ -252,6 +252,15 @@ where
     let tcfg = cfg.trainer.config().clone();
     tcfg.validate_for_env(&env.spec().name, env.phases())
         .map_err(|e| anyhow!(e))?;
+    if tcfg.generator_policy == eatc_core::trainer::GeneratorPolicy::Scripted
+        && !env.has_scripted_proposal()
+    {
+        bail!(
+            "trainer.generator_policy = \"scripted\": the {} environment has no scripted \
+             adversary (the pusher has one); use \"learned\"",
+            env.spec().name
+        );
+    }
     let agent = make_agent(rng).map_err(|e| anyhow!(e))?;
     if let Job::Record {
         dir,

@@ -243,3 +243,29 @@ fn a_sub_goal_phase_the_env_lacks_is_an_error_before_training() {
     // refused before any step: no metrics were written
     assert!(!out_dir.join("metrics.csv").exists(), "{e}");
 }
+
+#[test]
+fn a_scripted_generator_on_an_env_without_one_is_an_error_before_training() {
+    let out_dir = tmp("no-scripted-adversary");
+    let out = eatc(&[
+        "train",
+        "--env",
+        "gridworld-salad",
+        "--method",
+        "eatc",
+        "--preset",
+        "small",
+        "--set",
+        "trainer.generator_policy=\"scripted\"",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--force",
+    ]);
+    assert!(!out.status.success());
+    let e = text(&out.stderr);
+    assert!(
+        e.contains("trainer.generator_policy") && e.contains("gridworld-salad"),
+        "{e}"
+    );
+    assert!(!out_dir.join("metrics.csv").exists(), "{e}");
+}

@@ -100,6 +100,21 @@ pub enum GeneratorSchedule {
     PerPhase,
 }
 
+/// Who makes the generator's proposals (docs/DECISIONS.md "A scripted
+/// adversary").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GeneratorPolicy {
+    /// The learned generator π_e (A2C). Default.
+    #[default]
+    Learned,
+    /// The environment's hand-written adversary
+    /// ([`crate::Perturbable::scripted_proposal`]) in place of π_e, which
+    /// then neither proposes nor learns: what an adversary that needs no
+    /// learning does to the agent. Only on environments that have one.
+    Scripted,
+}
+
 /// What reaching a sub-goal pays the agent (docs/DECISIONS.md "Sub-goal
 /// reward").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -296,6 +311,10 @@ pub struct TrainerConfig {
     /// `every-subtask` (the paper's).
     #[serde(default)]
     pub generator_schedule: GeneratorSchedule,
+    /// Who proposes: the learned generator (default) or the environment's
+    /// scripted adversary.
+    #[serde(default)]
+    pub generator_policy: GeneratorPolicy,
     /// Hindsight relabels per stored transition ("future" strategy): 0 = off.
     /// Default 0; see docs/DECISIONS.md for the per-benchmark choice.
     pub hindsight: usize,
@@ -383,6 +402,7 @@ impl Default for TrainerConfig {
             reward_scale: 1.0 / 150.0,
             generator_reward: GeneratorReward::TimeCost,
             generator_schedule: GeneratorSchedule::EverySubtask,
+            generator_policy: GeneratorPolicy::Learned,
             hindsight: 0,
             test_tree: TestTree::Planner,
             test_actions: TestActions::Mean,

@@ -2,7 +2,7 @@
 //! with the generator and REACH (Alg. 5), and the planner's credit assignment.
 
 use super::{subtask_budget, EpisodeOutcome, SubtaskResult, Trainer};
-use super::{GeneratorReward, GeneratorSchedule, LayerSchedule, Storage};
+use super::{GeneratorPolicy, GeneratorReward, GeneratorSchedule, LayerSchedule, Storage};
 use crate::{
     ActMode, Agent, EnvGenerator, MidpointSample, Perturbable, Perturbation, Planner, Restore,
     SegmentRecord, TaskRef, TrainError,
@@ -353,6 +353,9 @@ where
         // and count; the generator receives their mean
         let mut pending_eg: Option<(f32, usize)> = None;
         let per_phase = self.cfg.generator_schedule == GeneratorSchedule::PerPhase;
+        // the environment's scripted adversary proposes in π_e's place, which
+        // then neither proposes nor learns
+        let scripted = self.cfg.generator_policy == GeneratorPolicy::Scripted;
         // the phase of the last proposal (`GeneratorSchedule::PerPhase`)
         let mut proposed_phase: Option<usize> = None;
         // GeneratorReward::Counterfactual: the unperturbed run's time-cost
@@ -397,7 +400,9 @@ where
                 if let Some((sum, n)) = pending_eg.take() {
                     let r = sum / n as f32;
                     eg_return += r as f64;
-                    self.generator.reward(r, false);
+                    if !scripted {
+                        self.generator.reward(r, false);
+                    }
                 }
                 proposed_phase = Some(item_phase);
                 // the sub-task the proposal is for: this one, or with
@@ -416,8 +421,12 @@ where
                 s_e[pdim..pdim + gd].copy_from_slice(&prev);
                 s_e[pdim + gd..pdim + 2 * gd].copy_from_slice(goal);
                 s_e[pdim + 2 * gd..].copy_from_slice(&achieved);
-                self.generator
-                    .propose(&s_e, ActMode::Explore, &mut self.state.rng, &mut b);
+                if scripted {
+                    self.env.scripted_proposal(&mut b);
+                } else {
+                    self.generator
+                        .propose(&s_e, ActMode::Explore, &mut self.state.rng, &mut b);
+                }
                 self.state.counters.proposals += 1;
                 // the sub-goals still ahead in this layer must stay reachable
                 protected.clear();
@@ -578,7 +587,9 @@ where
             if let Some((sum, n)) = pending_eg.take() {
                 let r = sum / n as f32;
                 eg_return += r as f64;
-                self.generator.reward(r, true);
+                if !scripted {
+                    self.generator.reward(r, true);
+                }
             }
             self.state.counters.eg_return_sum += eg_return;
             self.state.counters.eg_episodes += 1;
@@ -598,7 +609,7 @@ where
         if !stats.0.is_empty() {
             self.state.counters.agent_stats = stats;
         }
-        if uses_eg {
+        if uses_eg && !scripted {
             let stats = self.generator.train(&mut self.state.rng)?;
             if !stats.0.is_empty() {
                 self.state.counters.eg_stats = stats;

@@ -30,8 +30,8 @@ mod teacher;
 mod tests;
 
 pub use config::{
-    Components, GeneratorReward, GeneratorSchedule, GoalSlots, LayerSchedule, SubgoalReward,
-    TestActions, TestTree, TrainerConfig,
+    Components, GeneratorPolicy, GeneratorReward, GeneratorSchedule, GoalSlots, LayerSchedule,
+    SubgoalReward, TestActions, TestTree, TrainerConfig,
 };
 pub use eval::{eval_rng, evaluate_with, EvalEpisode, EvalReport, SplitReport, TestStep};
 pub use rollout::{

@@ -1455,3 +1455,30 @@ fn sampled_test_actions_ask_the_agent_to_explore_and_store_nothing() {
         );
     }
 }
+
+#[test]
+fn a_scripted_generator_policy_proposes_in_place_of_the_learned_generator() {
+    let mut learned = trainer(Components::EATC, 1);
+    learned.train_task().unwrap();
+    let c = learned.take_counters();
+    assert!(c.proposals > 0);
+    assert_eq!(learned.generator.proposals as u64, c.proposals);
+    assert!(learned.generator.updates > 0);
+
+    let mut tr = trainer(Components::EATC, 1);
+    tr.cfg.generator_policy = super::GeneratorPolicy::Scripted;
+    tr.train_task().unwrap();
+    let before = tr.state().last_theta0.clone().unwrap();
+    let c = tr.take_counters();
+    assert!(c.proposals > 0, "the trainer still proposes");
+    // the learned generator neither proposes, nor is rewarded, nor learns
+    assert_eq!(tr.generator.proposals, 0);
+    assert!(tr.generator.rewards.is_empty());
+    assert_eq!(tr.generator.updates, 0);
+    // the scripted proposal (+1, +1) moved the obstacle up and to the right
+    let after = tr.state().last_theta[0].clone().unwrap();
+    assert!(
+        after[0] > before[0] && after[1] > before[1],
+        "{before:?} -> {after:?}"
+    );
+}
