@@ -315,6 +315,10 @@ pub struct TrainerConfig {
     /// scripted adversary.
     #[serde(default)]
     pub generator_policy: GeneratorPolicy,
+    /// With `generator_policy = "scripted"`: the share of proposals the
+    /// scripted adversary makes; the others change nothing (the dose of
+    /// adversity). Default 1.
+    pub scripted_rate: f32,
     /// Hindsight relabels per stored transition ("future" strategy): 0 = off.
     /// Default 0; see docs/DECISIONS.md for the per-benchmark choice.
     pub hindsight: usize,
@@ -403,6 +407,7 @@ impl Default for TrainerConfig {
             generator_reward: GeneratorReward::TimeCost,
             generator_schedule: GeneratorSchedule::EverySubtask,
             generator_policy: GeneratorPolicy::Learned,
+            scripted_rate: 1.0,
             hindsight: 0,
             test_tree: TestTree::Planner,
             test_actions: TestActions::Mean,
@@ -471,6 +476,12 @@ impl TrainerConfig {
 
     /// Check value ranges; the error names the field and value.
     pub fn validate(&self) -> Result<(), String> {
+        if !(0.0..=1.0).contains(&self.scripted_rate) {
+            return Err(format!(
+                "trainer.scripted_rate = {} (a share of proposals, in [0, 1])",
+                self.scripted_rate
+            ));
+        }
         if self.depth > 8 {
             return Err(format!("trainer.depth = {} (at most 8)", self.depth));
         }

@@ -422,7 +422,14 @@ where
                 s_e[pdim + gd..pdim + 2 * gd].copy_from_slice(goal);
                 s_e[pdim + 2 * gd..].copy_from_slice(&achieved);
                 if scripted {
-                    self.env.scripted_proposal(&mut b);
+                    // the zero action changes nothing; the scripted
+                    // adversary proposes at `scripted_rate`
+                    let rate = self.cfg.scripted_rate;
+                    if rate >= 1.0 || self.state.rng.random::<f32>() < rate {
+                        self.env.scripted_proposal(&mut b);
+                    } else {
+                        b.fill(0.0);
+                    }
                 } else {
                     self.generator
                         .propose(&s_e, ActMode::Explore, &mut self.state.rng, &mut b);

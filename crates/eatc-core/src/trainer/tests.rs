@@ -1482,3 +1482,36 @@ fn a_scripted_generator_policy_proposes_in_place_of_the_learned_generator() {
         "{before:?} -> {after:?}"
     );
 }
+
+#[test]
+fn the_scripted_rate_doses_the_scripted_adversary() {
+    // the share of layers whose proposal moved the obstacle
+    let moved = |rate: f32| {
+        let mut tr = trainer(Components::EATC, 0);
+        tr.cfg.generator_policy = super::GeneratorPolicy::Scripted;
+        tr.cfg.scripted_rate = rate;
+        let (mut moved, mut n) = (0, 0);
+        for _ in 0..200 {
+            tr.train_task().unwrap();
+            let before = tr.state().last_theta0.clone().unwrap();
+            let after = tr.state().last_theta[0].clone().unwrap();
+            moved += usize::from(after != before);
+            n += 1;
+        }
+        moved as f32 / n as f32
+    };
+    assert_eq!(moved(1.0), 1.0);
+    assert_eq!(moved(0.0), 0.0);
+    let quarter = moved(0.25);
+    assert!((0.15..0.35).contains(&quarter), "{quarter}");
+    let mut cfg = TrainerConfig {
+        scripted_rate: 1.5,
+        ..Default::default()
+    };
+    assert!(cfg
+        .validate()
+        .unwrap_err()
+        .contains("trainer.scripted_rate"));
+    cfg.scripted_rate = 0.5;
+    assert!(cfg.validate().is_ok());
+}
