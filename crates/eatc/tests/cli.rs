@@ -215,57 +215,54 @@ fn help_explains_each_subcommand() {
     assert!(text(&out.stdout).contains("pick"), "{}", text(&out.stdout));
 }
 
-#[test]
-fn a_sub_goal_phase_the_env_lacks_is_an_error_before_training() {
-    let out_dir = tmp("bad-phases");
+/// `eatc train` on `env` with the override `set`: it must fail before any
+/// step (no metrics written); its error text.
+fn refused_before_training(name: &str, env: &str, set: &str) -> String {
+    let out_dir = tmp(name);
     let out = eatc(&[
         "train",
         "--env",
-        "gridworld-scavenging",
+        env,
         "--method",
         "eatc",
         "--preset",
         "small",
         "--set",
-        "trainer.subgoal_phases=[7]",
+        set,
         "--out",
         out_dir.to_str().unwrap(),
         "--force",
     ]);
     assert!(!out.status.success());
     let e = text(&out.stderr);
+    assert!(!out_dir.join("metrics.csv").exists(), "{e}");
+    e
+}
+
+#[test]
+fn a_sub_goal_phase_the_env_lacks_is_an_error_before_training() {
+    let e = refused_before_training(
+        "bad-phases",
+        "gridworld-scavenging",
+        "trainer.subgoal_phases=[7]",
+    );
     assert!(
         e.contains("trainer.subgoal_phases")
             && e.contains("phase 7")
             && e.contains("gridworld-scavenging"),
         "{e}"
     );
-    // refused before any step: no metrics were written
-    assert!(!out_dir.join("metrics.csv").exists(), "{e}");
 }
 
 #[test]
 fn a_scripted_generator_on_an_env_without_one_is_an_error_before_training() {
-    let out_dir = tmp("no-scripted-adversary");
-    let out = eatc(&[
-        "train",
-        "--env",
+    let e = refused_before_training(
+        "no-scripted-adversary",
         "gridworld-salad",
-        "--method",
-        "eatc",
-        "--preset",
-        "small",
-        "--set",
         "trainer.generator_policy=\"scripted\"",
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--force",
-    ]);
-    assert!(!out.status.success());
-    let e = text(&out.stderr);
+    );
     assert!(
         e.contains("trainer.generator_policy") && e.contains("gridworld-salad"),
         "{e}"
     );
-    assert!(!out_dir.join("metrics.csv").exists(), "{e}");
 }
