@@ -47,17 +47,25 @@ pub fn point_box_distance(p: [f32; 2], t: &Theta) -> f32 {
     (dx * dx + dy * dy).sqrt()
 }
 
+/// Where on segment `a`–`b` the point nearest `p` lies: `s` ∈ [0, 1] with
+/// the point `a + s·(b − a)` (0 for a segment of zero length).
+#[inline]
+pub fn segment_param(p: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+    if len2 > 0.0 {
+        (((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1]) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
 /// Distance from point `p` to segment `a`–`b`.
 #[inline]
 pub fn point_segment_distance(p: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
     let ab = [b[0] - a[0], b[1] - a[1]];
     let ap = [p[0] - a[0], p[1] - a[1]];
-    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-    let s = if len2 > 0.0 {
-        ((ap[0] * ab[0] + ap[1] * ab[1]) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
+    let s = segment_param(p, a, b);
     let d = [ap[0] - s * ab[0], ap[1] - s * ab[1]];
     (d[0] * d[0] + d[1] * d[1]).sqrt()
 }

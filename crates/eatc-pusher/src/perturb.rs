@@ -18,7 +18,7 @@
 //! [`EnvParams`] also exposes the task (start, object, goal) as parameters for
 //! ALP-GMM "control all" (paper Table 11); the rules are in `task_params.rs`.
 
-use crate::geometry::{point_box_distance, table3, Theta};
+use crate::geometry::{point_box_distance, segment_param, table3, Theta};
 use crate::observation::{
     nearest_obstacles, nearest_to_segment, write_perturbation_obs, NEAREST, PERTURBATION_OBS_DIM,
 };
@@ -46,15 +46,13 @@ impl PusherEnv {
     /// one step in width and height (rows of absent obstacles stay 0).
     pub fn blocker_proposal(&self, b: &mut [f32]) {
         let (a, g) = (self.ep.kin.object, self.ep.task.goal);
-        let ab = [g[0] - a[0], g[1] - a[1]];
-        let len2 = (ab[0] * ab[0] + ab[1] * ab[1]).max(1e-9);
         b.fill(0.0);
         for (j, &i) in self.generator_obstacles().iter().enumerate() {
             let Some(t) = self.ep.theta.get(i) else {
                 continue;
             };
-            let u = (((t[0] - a[0]) * ab[0] + (t[1] - a[1]) * ab[1]) / len2).clamp(0.0, 1.0);
-            let p = [a[0] + u * ab[0], a[1] + u * ab[1]];
+            let u = segment_param([t[0], t[1]], a, g);
+            let p = [a[0] + u * (g[0] - a[0]), a[1] + u * (g[1] - a[1])];
             let row = &mut b[4 * j..4 * j + 4];
             row.copy_from_slice(&[(p[0] - t[0]).signum(), (p[1] - t[1]).signum(), 1.0, 1.0]);
         }
