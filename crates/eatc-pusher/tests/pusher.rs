@@ -328,6 +328,41 @@ fn scripted_controller_solves_obstacle_free_tasks() {
     );
 }
 
+/// A suite with one training environment (the paper's ablation setting,
+/// `experiments/table2-medium-pusher-one-env.toml`) is the same test split
+/// as the default suite's, and its one environment is the default suite's
+/// first, with the same first tasks: results of the two settings are
+/// measured on the same test environments, and only the training layouts
+/// differ.
+#[test]
+fn the_test_split_does_not_depend_on_the_training_split() {
+    let many = PusherEnv::new(small(5)).unwrap();
+    let one = PusherEnv::new(PusherConfig {
+        train_envs: 1,
+        tasks_per_train_env: 10,
+        heldout_tasks_per_train_env: 5,
+        ..small(5)
+    })
+    .unwrap();
+    let at = |split, env, task| TaskRef { split, env, task };
+    for e in 0..3 {
+        let t = at(Split::HeldOutEnv, e, 0);
+        assert_eq!(one.layout(t), many.layout(t), "test layout {e}");
+        assert_eq!(one.suite_task(t), many.suite_task(t), "test task {e}");
+    }
+    assert_eq!(one.layout(task(0, 0)), many.layout(task(0, 0)));
+    for k in 0..6 {
+        assert_eq!(one.suite_task(task(0, k)), many.suite_task(task(0, k)));
+    }
+    for k in 0..2 {
+        let t = at(Split::HeldOutTask, 0, k);
+        assert_eq!(one.suite_task(t), many.suite_task(t));
+    }
+    // and the layouts of a training split do vary: the one environment is
+    // not what every environment of the default suite looks like
+    assert_ne!(many.layout(task(0, 0)), many.layout(task(1, 0)));
+}
+
 #[test]
 fn perturbations_respect_bounds_and_feasibility() {
     let mut env = PusherEnv::new(PusherConfig {
