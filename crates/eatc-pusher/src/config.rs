@@ -18,6 +18,12 @@ pub struct PusherConfig {
     pub n_obstacles: usize,
     /// Training environments. Default 50 (paper App. A.1).
     pub train_envs: usize,
+    /// Which environment of the suite's training stream the training split
+    /// starts at: training environment e is environment `first_train_env + e`
+    /// of the default suite (its layout and its tasks). With `train_envs = 1`
+    /// it picks the one fixed training environment of the paper's ablation
+    /// setting. The test split does not depend on it. Default 0.
+    pub first_train_env: usize,
     /// Tasks per training environment. Default 80 (paper App. A.1).
     pub tasks_per_train_env: usize,
     /// Held-out test environments. Default 30 (paper App. A.1).
@@ -95,6 +101,7 @@ impl Default for PusherConfig {
             seed: 0,
             n_obstacles: 6,
             train_envs: 50,
+            first_train_env: 0,
             tasks_per_train_env: 80,
             test_envs: 30,
             tasks_per_test_env: 1,
@@ -190,6 +197,13 @@ impl PusherConfig {
                 "train_envs/test_envs",
                 self.train_envs.max(self.test_envs),
                 "must be < 2^20",
+            ));
+        }
+        if self.first_train_env + self.train_envs >= 1 << 20 {
+            return Err(bad(
+                "first_train_env",
+                self.first_train_env,
+                "plus train_envs must be < 2^20",
             ));
         }
         positive("goal_tolerance", self.goal_tolerance)?;

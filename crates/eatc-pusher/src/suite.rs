@@ -95,38 +95,42 @@ pub struct Suite {
     pub heldout_tasks: Vec<Vec<Task>>,
 }
 
+/// The layouts of environments `envs` of `split`'s stream (an index is the
+/// environment's place in the stream, not in the split).
 fn layouts(
     seed: u64,
     split: Split,
-    envs: usize,
+    envs: std::ops::Range<usize>,
     n: usize,
     tolerance: f32,
     grid: &mut Feasibility,
 ) -> Result<Vec<Vec<Theta>>, PusherError> {
-    (0..envs)
-        .map(|e| {
-            for attempt in 0..LAYOUT_ATTEMPTS {
-                let mut rng = stream(seed, 100 + split_tag(split), e as u64, attempt as u64);
-                let layout = draw_layout(&mut rng, n);
-                // a layout is kept if a probe task can be drawn on it quickly
-                if draw_task(&mut rng, &layout, tolerance, grid, PROBE_ATTEMPTS).is_some() {
-                    return Ok(layout);
-                }
+    envs.map(|e| {
+        for attempt in 0..LAYOUT_ATTEMPTS {
+            let mut rng = stream(seed, 100 + split_tag(split), e as u64, attempt as u64);
+            let layout = draw_layout(&mut rng, n);
+            // a layout is kept if a probe task can be drawn on it quickly
+            if draw_task(&mut rng, &layout, tolerance, grid, PROBE_ATTEMPTS).is_some() {
+                return Ok(layout);
             }
-            Err(PusherError::SamplingFailed {
-                what: "layout",
-                split: format!("{split:?}"),
-                env: e,
-                attempts: LAYOUT_ATTEMPTS,
-            })
+        }
+        Err(PusherError::SamplingFailed {
+            what: "layout",
+            split: format!("{split:?}"),
+            env: e,
+            attempts: LAYOUT_ATTEMPTS,
         })
-        .collect()
+    })
+    .collect()
 }
 
+/// `per_env` tasks on each of `layouts`, the first of which is environment
+/// `first` of `split`'s stream.
 fn tasks(
     seed: u64,
     split: Split,
     layouts: &[Vec<Theta>],
+    first: usize,
     per_env: usize,
     tolerance: f32,
     grid: &mut Feasibility,
@@ -134,7 +138,8 @@ fn tasks(
     layouts
         .iter()
         .enumerate()
-        .map(|(e, layout)| {
+        .map(|(i, layout)| {
+            let e = first + i;
             (0..per_env)
                 .map(|k| {
                     let mut rng = stream(seed, split_tag(split), e as u64, k as u64);
@@ -157,12 +162,15 @@ impl Suite {
     pub fn generate(config: &crate::PusherConfig) -> Result<Self, PusherError> {
         let mut grid = Feasibility::new(config.grid_cell);
         let (s, n, tol) = (config.seed, config.n_obstacles, config.goal_tolerance);
-        let train_layouts = layouts(s, Split::Train, config.train_envs, n, tol, &mut grid)?;
-        let test_layouts = layouts(s, Split::HeldOutEnv, config.test_envs, n, tol, &mut grid)?;
+        let first = config.first_train_env;
+        let train_range = first..first + config.train_envs;
+        let train_layouts = layouts(s, Split::Train, train_range, n, tol, &mut grid)?;
+        let test_layouts = layouts(s, Split::HeldOutEnv, 0..config.test_envs, n, tol, &mut grid)?;
         let train_tasks = tasks(
             s,
             Split::Train,
             &train_layouts,
+            first,
             config.tasks_per_train_env,
             tol,
             &mut grid,
@@ -171,6 +179,7 @@ impl Suite {
             s,
             Split::HeldOutEnv,
             &test_layouts,
+            0,
             config.tasks_per_test_env,
             tol,
             &mut grid,
@@ -179,6 +188,7 @@ impl Suite {
             s,
             Split::HeldOutTask,
             &train_layouts,
+            first,
             config.heldout_tasks_per_train_env,
             tol,
             &mut grid,

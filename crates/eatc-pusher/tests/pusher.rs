@@ -331,9 +331,9 @@ fn scripted_controller_solves_obstacle_free_tasks() {
 /// A suite with one training environment (the paper's ablation setting,
 /// `experiments/table2-medium-pusher-one-env.toml`) is the same test split
 /// as the default suite's, and its one environment is the default suite's
-/// first, with the same first tasks: results of the two settings are
-/// measured on the same test environments, and only the training layouts
-/// differ.
+/// first (or, with `first_train_env`, another one), with the same first
+/// tasks: results of the settings are measured on the same test
+/// environments, and only the training layouts differ.
 #[test]
 fn the_test_split_does_not_depend_on_the_training_split() {
     let many = PusherEnv::new(small(5)).unwrap();
@@ -361,6 +361,22 @@ fn the_test_split_does_not_depend_on_the_training_split() {
     // and the layouts of a training split do vary: the one environment is
     // not what every environment of the default suite looks like
     assert_ne!(many.layout(task(0, 0)), many.layout(task(1, 0)));
+    // `first_train_env` picks another of them, with its tasks, and leaves
+    // the test split alone
+    let third = PusherEnv::new(PusherConfig {
+        train_envs: 1,
+        first_train_env: 2,
+        ..small(5)
+    })
+    .unwrap();
+    assert_eq!(third.layout(task(0, 0)), many.layout(task(2, 0)));
+    for k in 0..6 {
+        assert_eq!(third.suite_task(task(0, k)), many.suite_task(task(2, k)));
+    }
+    let new_task = |env| at(Split::HeldOutTask, env, 1);
+    assert_eq!(third.suite_task(new_task(0)), many.suite_task(new_task(2)));
+    let t = at(Split::HeldOutEnv, 1, 0);
+    assert_eq!(third.layout(t), many.layout(t));
 }
 
 #[test]
@@ -847,6 +863,13 @@ fn config_round_trips_and_bad_values_name_the_field() {
         ..c.clone()
     }) {
         Err(PusherError::InvalidConfig { field, .. }) => assert_eq!(field, "physics_dt"),
+        other => panic!("expected an invalid-config error, got {other:?}"),
+    }
+    match PusherEnv::new(PusherConfig {
+        first_train_env: 1 << 20,
+        ..c.clone()
+    }) {
+        Err(PusherError::InvalidConfig { field, .. }) => assert_eq!(field, "first_train_env"),
         other => panic!("expected an invalid-config error, got {other:?}"),
     }
     match PusherEnv::new(PusherConfig { eg_beta: 2.0, ..c }) {
