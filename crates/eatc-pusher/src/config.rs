@@ -199,7 +199,7 @@ impl PusherConfig {
                 "must be < 2^20",
             ));
         }
-        if self.first_train_env + self.train_envs >= 1 << 20 {
+        if self.first_train_env.saturating_add(self.train_envs) >= 1 << 20 {
             return Err(bad(
                 "first_train_env",
                 self.first_train_env,

@@ -872,6 +872,13 @@ fn config_round_trips_and_bad_values_name_the_field() {
         Err(PusherError::InvalidConfig { field, .. }) => assert_eq!(field, "first_train_env"),
         other => panic!("expected an invalid-config error, got {other:?}"),
     }
+    match PusherEnv::new(PusherConfig {
+        first_train_env: usize::MAX,
+        ..c.clone()
+    }) {
+        Err(PusherError::InvalidConfig { field, .. }) => assert_eq!(field, "first_train_env"),
+        other => panic!("expected an invalid-config error, got {other:?}"),
+    }
     match PusherEnv::new(PusherConfig { eg_beta: 2.0, ..c }) {
         Err(PusherError::InvalidConfig { field, .. }) => assert_eq!(field, "eg_beta"),
         other => panic!("expected an invalid-config error, got {other:?}"),
